@@ -1,0 +1,102 @@
+"""Build the controllers a scenario names, from ``controllers/`` and the bench's parameters."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from aafo_bench.params import DNSEA, AnkleParams
+from aafo_bench.reference import Reference
+from aafo_bench.scenario import MPCConfig, Scenario
+from controllers import (
+    ExtendedStateObserver,
+    LinearAnklePlant,
+    MPCController,
+    MPCProblem,
+    PaperSolver,
+    PDController,
+)
+from controllers.mpc_problem import ramp_weights
+
+
+def build_mpc(cfg: MPCConfig, nominal: AnkleParams) -> MPCController:
+    """The paper's MPC with the scenario's settings and the nominal model."""
+    plant = LinearAnklePlant(nominal.inertia, nominal.damping, nominal.stiffness, 1.0 / cfg.rate_hz)
+    problem = MPCProblem(
+        plant,
+        cfg.horizon_n,
+        cfg.horizon_m,
+        q=ramp_weights(cfg.q_weight, cfg.horizon_n, cfg.ramp_step, rising=False),
+        r=ramp_weights(cfg.r_weight, cfg.horizon_m, cfg.ramp_step, rising=True),
+        s=ramp_weights(cfg.s_weight, cfg.horizon_m, cfg.ramp_step, rising=True),
+        u_m_max=cfg.u_m_max_nm,
+        ratio=DNSEA.torque_map().ratio,
+        penalty_power=cfg.penalty_power,
+    )
+    solver = PaperSolver(cfg.iterations, cfg.newton_iterations, cfg.eta, cfg.gn_lambda)
+    return MPCController(problem, solver, alpha=cfg.alpha, hold_last=cfg.hold_last)
+
+
+@dataclass
+class Controllers:
+    """The controller of a scenario (PD or MPC) and its optional ESO."""
+
+    pd: PDController | None
+    mpc: MPCController | None
+    eso: ExtendedStateObserver | None
+    use_eso_state: bool
+    horizon_offsets: np.ndarray  # [s], t + offsets are the MPC's prediction instants
+
+    @property
+    def parts(self) -> list[str]:
+        """Names of the parts that run, as used in ``timing_us``."""
+        names = ["pd"] if self.pd is not None else ["mpc"]
+        return names + (["eso"] if self.eso is not None else [])
+
+    def reset(self, angle: float, velocity: float) -> None:
+        """Reset every part; the ESO starts at the true initial state with no disturbance."""
+        if self.pd is not None:
+            self.pd.reset()
+        if self.mpc is not None:
+            self.mpc.reset()
+        if self.eso is not None:
+            self.eso.reset(angle, velocity, 0.0)
+
+    def step(self, t: float, angle: float, velocity: float, ref: Reference, timing) -> float:
+        """One controller update; returns u [N m] (the actuator applies ``u - u_d``)."""
+        perf = time.perf_counter_ns
+        if self.pd is not None:
+            r, rv = float(ref.angle(t)), float(ref.velocity(t))
+            t0 = perf()
+            u = self.pd.step(r, rv, angle, velocity)
+            timing["pd"].append(perf() - t0)
+            return u
+        u_d = 0.0
+        if self.eso is not None:
+            u_d = self.eso.u_d
+            if self.use_eso_state:
+                angle, velocity = float(self.eso.z[0]), float(self.eso.z[1])
+        horizon = ref.angle(t + self.horizon_offsets)
+        t0 = perf()
+        u = self.mpc.step(angle, velocity, horizon, u_d)
+        timing["mpc"].append(perf() - t0)
+        return u
+
+
+def build_controllers(sc: Scenario, nominal: AnkleParams) -> Controllers:
+    """The scenario's controllers, all built on the nominal plant parameters."""
+    c = sc.controller
+    eso = None
+    if sc.eso.enabled:
+        e = sc.eso
+        eso = ExtendedStateObserver(
+            nominal.inertia, nominal.damping, nominal.stiffness, 1.0 / e.rate_hz,
+            e.omega0_rad_s, e.alphas, e.delta_rad, e.include_stiffness, e.substeps,
+        )  # fmt: skip
+    if c.kind == "pd":
+        return Controllers(PDController(c.kp_nm_per_rad, c.kd_nms_per_rad), None, eso, False,
+                           np.empty(0))  # fmt: skip
+    offsets = np.arange(1, c.horizon_n + 1) / c.rate_hz
+    return Controllers(None, build_mpc(c, nominal), eso, c.use_eso_state, offsets)

@@ -1,0 +1,36 @@
+"""External disturbance torques [N m], positive in the dorsiflexion sense (like the angle)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from aafo_bench.gait import GaitReference
+from aafo_bench.scenario import DisturbanceConfig, GaitDisturbance, SineDisturbance
+
+Signal = Callable[[float], float]
+
+
+def make_disturbance(cfg: DisturbanceConfig, gait: GaitReference) -> Signal:
+    """The disturbance torque as a function of time.
+
+    * ``none``: zero.
+    * ``gait``: ``-mass * M(t)``, with M the plantarflexor moment per kg of the same stride
+      the reference follows. A plantarflexor moment turns the foot towards plantarflexion,
+      the negative angle; this is the torque the user's foot-drop leaves to the orthosis.
+    * ``sine``: ``amplitude sin(2 pi f t + phase)``.
+
+    Args:
+        cfg: the scenario's ``disturbance`` section.
+        gait: the stride shared with the reference.
+
+    Returns:
+        ``t [s] -> torque [N m]``.
+    """
+    if isinstance(cfg, GaitDisturbance):
+        mass = cfg.mass_kg
+        return lambda t: -mass * float(gait.moment_per_kg(t))
+    if isinstance(cfg, SineDisturbance):
+        amp, w, ph = cfg.amplitude_nm, 2.0 * math.pi * cfg.frequency_hz, cfg.phase_rad
+        return lambda t: amp * math.sin(w * t + ph)
+    return lambda t: 0.0

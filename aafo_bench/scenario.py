@@ -1,0 +1,206 @@
+"""Typed, frozen scenario models. A scenario YAML file is pure data; this is its schema.
+
+Every controller setting is a field whose default is the paper's value, so a scenario
+names only what it changes. Rates are checked against the physics step when the scenario
+is validated: a rate that is not a whole number of physics steps is an input error.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from aafo_bench.params import NOMINAL_ANKLE, U_M_MAX_NM
+
+PosFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Exponent = Annotated[float, Field(gt=0.0, le=1.0)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+
+class PlantConfig(_Model):
+    """The simulated ankle (eq. 1). The controllers always use the nominal J, B, K."""
+
+    variant: Literal["nominal", "pme1", "pme2"] = "nominal"
+    timestep_s: PosFloat = 1e-4
+    inertia_kg_m2: PosFloat = NOMINAL_ANKLE.inertia
+    damping_nms_per_rad: NonNegFloat = NOMINAL_ANKLE.damping
+    stiffness_nm_per_rad: NonNegFloat = NOMINAL_ANKLE.stiffness
+
+
+class GaitConfig(_Model):
+    """The Winter (2009) stride used by the gait reference and the gait disturbance."""
+
+    period_s: PosFloat = 1.1
+    harmonics: Annotated[int, Field(ge=1, le=30)] = 10
+    angle_range_rad: PosFloat | None = 0.57
+    peak_moment_nm_per_kg: PosFloat | None = 1.35
+
+
+class GaitReferenceConfig(_Model):
+    """Track the gait angle of ``gait``."""
+
+    kind: Literal["gait"] = "gait"
+
+
+class StepReferenceConfig(_Model):
+    """A step of ``amplitude_rad`` at ``time_s`` (the paper's Fig. 5 test)."""
+
+    kind: Literal["step"]
+    amplitude_rad: Finite = 0.1
+    time_s: NonNegFloat = 0.02
+
+
+ReferenceConfig = Annotated[
+    GaitReferenceConfig | StepReferenceConfig, Field(discriminator="kind")
+]
+
+
+class NoDisturbance(_Model):
+    kind: Literal["none"] = "none"
+
+
+class GaitDisturbance(_Model):
+    """``tau = -mass * moment_per_kg(t)``: the user's plantarflexor moment, plantarflexing."""
+
+    kind: Literal["gait"]
+    mass_kg: PosFloat = 40.0
+
+
+class SineDisturbance(_Model):
+    """``tau = amplitude sin(2 pi f t + phase)``."""
+
+    kind: Literal["sine"]
+    amplitude_nm: NonNegFloat = 40.0
+    frequency_hz: PosFloat = 1.0
+    phase_rad: Finite = 0.0
+
+
+DisturbanceConfig = Annotated[
+    NoDisturbance | GaitDisturbance | SineDisturbance, Field(discriminator="kind")
+]
+
+
+class ESOConfig(_Model):
+    """Eqs. 3-4 with the NOTES.md corrections."""
+
+    enabled: bool = False
+    rate_hz: PosFloat = 200.0
+    omega0_rad_s: PosFloat = 100.0
+    alphas: tuple[Exponent, Exponent, Exponent] = (1.0, 1.0, 1.0)
+    delta_rad: PosFloat = 0.001
+    include_stiffness: bool = True
+    substeps: Annotated[int, Field(ge=1, le=1000)] = 1
+
+
+class PDConfig(_Model):
+    """The paper's PD comparator."""
+
+    kind: Literal["pd"]
+    rate_hz: PosFloat = 1000.0
+    kp_nm_per_rad: NonNegFloat = 200.0
+    kd_nms_per_rad: NonNegFloat = 4.0
+
+
+class MPCConfig(_Model):
+    """Eqs. 5-14 with Section 3's settings."""
+
+    kind: Literal["mpc"]
+    rate_hz: PosFloat = 100.0
+    horizon_n: Annotated[int, Field(ge=1, le=100)] = 5
+    horizon_m: Annotated[int, Field(ge=1, le=100)] = 3
+    q_weight: PosFloat = 10.0
+    r_weight: NonNegFloat = 1e-4
+    s_weight: NonNegFloat = 1.0
+    ramp_step: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.1875
+    alpha: Exponent = 0.65
+    hold_last: bool = True
+    iterations: Annotated[int, Field(ge=0, le=10000)] = 50
+    newton_iterations: Annotated[int, Field(ge=0, le=10000)] = 2
+    eta: PosFloat = 1e-3
+    gn_lambda: NonNegFloat = 1e-12
+    penalty_power: Literal[1, 2] = 1
+    u_m_max_nm: PosFloat = U_M_MAX_NM
+    use_eso_state: bool = True
+
+    @model_validator(mode="after")
+    def _horizons(self) -> MPCConfig:
+        if self.horizon_m > self.horizon_n:
+            raise ValueError(f"horizon_m ({self.horizon_m}) must not exceed horizon_n "
+                             f"({self.horizon_n})")  # fmt: skip
+        return self
+
+
+ControllerConfig = Annotated[PDConfig | MPCConfig, Field(discriminator="kind")]
+
+
+class SensorConfig(_Model):
+    """Measurement model. Noise is drawn from the scenario's seed."""
+
+    angle_noise_rad: NonNegFloat = 0.0
+
+
+class MetricsConfig(_Model):
+    """How the run is scored. The RMSE window is ``[settle_s, duration_s]``."""
+
+    settle_s: NonNegFloat = 0.0
+    sample_hz: PosFloat = 1000.0
+    disturbance_hz: PosFloat = 1000.0
+
+
+class Scenario(_Model):
+    """One run of the bench."""
+
+    name: Annotated[str, Field(min_length=1, max_length=120, pattern=r"^[A-Za-z0-9_.-]+$")]
+    description: str = ""
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
+    duration_s: PosFloat
+    plant: PlantConfig = PlantConfig()
+    gait: GaitConfig = GaitConfig()
+    reference: ReferenceConfig = GaitReferenceConfig()
+    disturbance: DisturbanceConfig = NoDisturbance()
+    controller: ControllerConfig
+    eso: ESOConfig = ESOConfig()
+    sensors: SensorConfig = SensorConfig()
+    metrics: MetricsConfig = MetricsConfig()
+
+    @model_validator(mode="after")
+    def _rates(self) -> Scenario:
+        dt = self.plant.timestep_s
+        rates = {
+            "controller.rate_hz": self.controller.rate_hz,
+            "metrics.sample_hz": self.metrics.sample_hz,
+            "metrics.disturbance_hz": self.metrics.disturbance_hz,
+        }
+        if self.eso.enabled:
+            rates["eso.rate_hz"] = self.eso.rate_hz
+        for key, hz in rates.items():
+            ticks = 1.0 / (hz * dt)
+            if abs(ticks - round(ticks)) > 1e-6 * ticks or round(ticks) < 1:
+                raise ValueError(
+                    f"{key} = {hz:g} Hz is not a whole number of physics steps "
+                    f"(plant.timestep_s = {dt:g} s gives {ticks:g} steps)"
+                )
+        if self.metrics.settle_s >= self.duration_s:
+            raise ValueError(
+                f"metrics.settle_s = {self.metrics.settle_s:g} must be below "
+                f"duration_s = {self.duration_s:g}"
+            )
+        return self
+
+    def ticks(self, hz: float) -> int:
+        """Physics steps per period of a rate [-] (validated to be whole)."""
+        return round(1.0 / (hz * self.plant.timestep_s))
+
+    @property
+    def controller_label(self) -> str:
+        """The controller as the paper's tables name it, e.g. ``MPC+ESO PME1``."""
+        label = self.controller.kind.upper() + ("+ESO" if self.eso.enabled else "")
+        if self.plant.variant != "nominal":
+            label += " " + self.plant.variant.upper()
+        return label

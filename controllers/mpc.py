@@ -1,0 +1,62 @@
+"""The MPC controller: initial horizon, solver and receding-horizon bookkeeping."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.initial_horizon import initial_horizon
+from controllers.mpc_problem import MPCProblem, Stage
+from controllers.mpc_solver import PaperSolver, SolveResult
+
+
+class MPCController:
+    """Receding-horizon MPC of Section 2: solve, apply u_1, repeat every ``problem.plant.dt``.
+
+    Args:
+        problem: the cost (eqs. 5-7) and prediction model.
+        solver: anything with ``solve(problem, stage, u0) -> SolveResult``.
+        alpha: saturation gain of the initial horizon (eq. 10) [-].
+        hold_last: initial-horizon option, see ``initial_horizon``.
+    """
+
+    def __init__(
+        self,
+        problem: MPCProblem,
+        solver: PaperSolver | None = None,
+        alpha: float = 0.65,
+        hold_last: bool = True,
+    ) -> None:
+        self.problem = problem
+        self.solver = solver or PaperSolver()
+        self.alpha = float(alpha)
+        self.hold_last = bool(hold_last)
+        self.last: SolveResult | None = None
+
+    @property
+    def dt(self) -> float:
+        """Control and prediction period [s]."""
+        return self.problem.plant.dt
+
+    def reset(self) -> None:
+        """Forget the previous solve."""
+        self.last = None
+
+    def step(self, angle: float, velocity: float, ref: np.ndarray, u_d: float = 0.0) -> float:
+        """One MPC update.
+
+        Args:
+            angle: estimated angle [rad].
+            velocity: estimated velocity [rad/s].
+            ref: desired angles at ``t + i dt``, i = 1..N [rad].
+            u_d: disturbance estimate from the ESO [N m]; 0 without one.
+
+        Returns:
+            The ankle torque u_1 [N m]; the actuator applies ``u_1 - u_d``.
+        """
+        stage = Stage(angle=float(angle), velocity=float(velocity), ref=ref, u_d=float(u_d))
+        u0 = initial_horizon(
+            self.problem.plant, stage.angle, stage.velocity, ref, self.problem.m,
+            self.alpha, self.hold_last,
+        )  # fmt: skip
+        self.last = self.solver.solve(self.problem, stage, u0)
+        return float(self.last.u[0])

@@ -1,0 +1,138 @@
+"""The MPC's optimisation problem: eqs. 5-7 over a prediction horizon N and control horizon M."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.linear_plant import LinearAnklePlant
+
+
+def ramp_weights(end_weight: float, length: int, step: float, rising: bool) -> np.ndarray:
+    """Linearly ramped diagonal weights (Section 3).
+
+    The weight changes by ``step * end_weight`` per index: Q falls from 10 to 2.5 over N = 5
+    and R, S rise to their end weight over M = 3, with ``step = 0.1875``.
+
+    Args:
+        end_weight: weight at the heavy end of the ramp [cost unit / signal unit^2].
+        length: number of weights [-].
+        step: change per index as a fraction of ``end_weight`` [-].
+        rising: True for R and S (heaviest last), False for Q (heaviest first).
+
+    Returns:
+        The weights, shape (length,).
+    """
+    w = end_weight * (1.0 - step * np.arange(length))
+    return w[::-1].copy() if rising else w
+
+
+@dataclass(frozen=True)
+class Stage:
+    """What the MPC knows at one solve.
+
+    Attributes:
+        angle: estimated ankle angle [rad].
+        velocity: estimated ankle velocity [rad/s].
+        ref: desired angles at the N prediction instants ``t + i dt``, i = 1..N [rad].
+        u_d: disturbance estimate, held over the horizon [N m]; 0 without an ESO.
+    """
+
+    angle: float
+    velocity: float
+    ref: np.ndarray
+    u_d: float = 0.0
+
+
+class MPCProblem:
+    """Cost of eq. 5 for a control sequence ``u`` of length M.
+
+    ``C(u) = sum_i Q_i (th_d,i - th_i)^2 + sum_j R_j u_j^2 + sum_j S_j C_a(u_m,j)`` with
+    ``C_a = (|u_m| - u_m_max)^2`` outside the recommended range (eq. 6) and
+    ``u_m,j = (u_j - u_d) * ratio(th_{j-1})`` (eq. 7) at the angle where u_j starts to act.
+
+    Decisions (docs/decisions.md): the penalty is weighted once (``penalty_power=1``), not
+    squared again; the prediction is the compensated nominal model driven by u alone,
+    because ``-u_d`` cancels the disturbance the ESO has estimated; u_M is held from step M
+    to N.
+
+    Args:
+        plant: prediction model, whose ``dt`` is the prediction step [s].
+        horizon_n: prediction horizon N [-].
+        horizon_m: control horizon M <= N [-].
+        q: tracking weights, shape (N,) [1/rad^2].
+        r: control weights, shape (M,) [1/(N m)^2].
+        s: penalty weights, shape (M,) [1/(N m)^2].
+        u_m_max: recommended gearbox-output torque [N m].
+        ratio: ankle angle [rad] -> u_m / u_a [-], vectorised (eq. 7).
+        penalty_power: 1 weighs C_a once; 2 squares it again (the literal ``||C_a||_S^2``).
+    """
+
+    def __init__(
+        self,
+        plant: LinearAnklePlant,
+        horizon_n: int,
+        horizon_m: int,
+        q: np.ndarray,
+        r: np.ndarray,
+        s: np.ndarray,
+        u_m_max: float,
+        ratio: Callable[[np.ndarray], np.ndarray],
+        penalty_power: int = 1,
+    ) -> None:
+        if not 1 <= horizon_m <= horizon_n:
+            raise ValueError(f"need 1 <= M <= N, got M={horizon_m}, N={horizon_n}")
+        self.plant = plant
+        self.n = int(horizon_n)
+        self.m = int(horizon_m)
+        self.q = np.asarray(q, dtype=float)
+        self.r = np.asarray(r, dtype=float)
+        self.s = np.asarray(s, dtype=float)
+        if self.q.shape != (self.n,) or self.r.shape != (self.m,) or self.s.shape != (self.m,):
+            raise ValueError("weight shapes must be Q (N,), R (M,), S (M,)")
+        self.u_m_max = float(u_m_max)
+        self.ratio = ratio
+        self.penalty_power = int(penalty_power)
+
+    def expand(self, u: np.ndarray) -> np.ndarray:
+        """The N-step input sequence, holding u_M to the end of the horizon [N m]."""
+        return np.concatenate([u, np.full(self.n - self.m, u[-1])])
+
+    def predict(self, u: np.ndarray, stage: Stage) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted angles.
+
+        Returns:
+            ``(angles_end, angles_start)``: angle at the end of each of the N steps, and the
+            angle at the start of each of the M control steps [rad].
+        """
+        step = self.plant.step
+        th, om = stage.angle, stage.velocity
+        ends = np.empty(self.n)
+        starts = np.empty(self.m)
+        for i in range(self.n):
+            ui = float(u[i]) if i < self.m else float(u[-1])
+            if i < self.m:
+                starts[i] = th
+            th, om = step(th, om, ui)
+            ends[i] = th
+        return ends, starts
+
+    def motor_torque(self, u: np.ndarray, stage: Stage, starts: np.ndarray) -> np.ndarray:
+        """Eq. 7 along the control horizon [N m]."""
+        return (np.asarray(u) - stage.u_d) * self.ratio(starts)
+
+    def penalty(self, u_m: np.ndarray) -> np.ndarray:
+        """Eq. 6 per control step [(N m)^2, or (N m)^4 with penalty_power=2]."""
+        excess = np.maximum(np.abs(u_m) - self.u_m_max, 0.0)
+        return (excess * excess) ** self.penalty_power
+
+    def cost(self, u: np.ndarray, stage: Stage) -> float:
+        """Eq. 5 [-]."""
+        ends, starts = self.predict(u, stage)
+        err = stage.ref - ends
+        c_track = float(self.q @ (err * err))
+        c_ctrl = float(self.r @ (u * u))
+        c_pen = float(self.s @ self.penalty(self.motor_torque(u, stage, starts)))
+        return c_track + c_ctrl + c_pen

@@ -1,0 +1,104 @@
+"""Eq. 7: the DN-SEA's crank-rocker four-bar, which maps ankle torque to motor torque.
+
+Plane of the mechanism: x anterior, z up, ankle pivot at the origin, angles measured
+counter-clockwise from +x. The rocker (link c) is fixed to the foot bed, so its absolute
+angle is ``psi = psi0 + theta`` with ``theta`` the ankle angle (dorsiflexion positive). The
+crank (link a) turns on the gearbox output at ``crank_pivot``; the coupler (link b) joins
+the two tips.
+
+With a rigid coupler, a tension F along b gives the crank torque ``F a sin(th_b - phi)`` and
+the rocker torque ``-F c sin(th_b - psi)``, so statics gives
+
+    u_m = u_a * a sin(th_b - phi) / (c sin(th_b - psi)),
+
+which is the paper's ``a cos(th_m - th_b) / (c sin(th - th_b))`` up to sign, with the motor
+angle measured from the crank's normal (``th_m = phi + pi/2``) and ``th = psi``. The map
+is also the virtual-work ratio ``d psi / d phi``, which the tests check.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class FourBarTorqueMap:
+    """Kinematics and static torque ratio of the DN-SEA four-bar (rigid coupler).
+
+    Args:
+        crank: crank length a [m].
+        coupler: coupler length b (unloaded) [m].
+        rocker: rocker length c [m].
+        crank_pivot: gearbox-output axis (x, z) relative to the ankle axis [m].
+        rocker_angle0: absolute rocker angle psi0 at zero ankle angle [rad].
+        branch: +1 or -1, which of the two assembly modes [-].
+        theta_limits: ankle range (lo, hi) [rad] over which ``ratio`` is evaluated; angles
+            outside are clamped to it, so a prediction that leaves the mechanism's range
+            still gets a finite, continuous penalty.
+    """
+
+    def __init__(
+        self,
+        crank: float,
+        coupler: float,
+        rocker: float,
+        crank_pivot: tuple[float, float],
+        rocker_angle0: float,
+        branch: int = 1,
+        theta_limits: tuple[float, float] = (-np.inf, np.inf),
+    ) -> None:
+        self.a = float(crank)
+        self.b = float(coupler)
+        self.c = float(rocker)
+        self.pivot = np.asarray(crank_pivot, dtype=float)
+        self.psi0 = float(rocker_angle0)
+        self.branch = 1.0 if branch >= 0 else -1.0
+        self.theta_limits = (float(theta_limits[0]), float(theta_limits[1]))
+
+    def solve(self, theta):
+        """Close the loop for ankle angle(s) theta [rad].
+
+        Returns:
+            ``(phi, theta_b, crank_tip, rocker_tip)``: crank angle [rad], coupler angle
+            (crank tip to rocker tip) [rad], and the two tips' (x, z) [m], shape (..., 2).
+        """
+        theta = np.asarray(theta, dtype=float)
+        psi = self.psi0 + theta
+        q = np.stack([self.c * np.cos(psi), self.c * np.sin(psi)], axis=-1)
+        dvec = q - self.pivot
+        dist = np.hypot(dvec[..., 0], dvec[..., 1])
+        ex = dvec / dist[..., None]
+        ey = np.stack([-ex[..., 1], ex[..., 0]], axis=-1)
+        along = (self.a**2 - self.b**2 + dist**2) / (2.0 * dist)
+        h2 = self.a**2 - along**2
+        if np.any(h2 < 0.0):
+            raise ValueError("four-bar cannot close at the requested ankle angle")
+        p = self.pivot + along[..., None] * ex + self.branch * np.sqrt(h2)[..., None] * ey
+        crank_vec = p - self.pivot
+        phi = np.arctan2(crank_vec[..., 1], crank_vec[..., 0])
+        coupler_vec = q - p
+        theta_b = np.arctan2(coupler_vec[..., 1], coupler_vec[..., 0])
+        return phi, theta_b, p, q
+
+    def ratio(self, theta):
+        """Motor (gearbox-output) torque per unit ankle torque, ``u_m / u_a`` [-]."""
+        theta = np.clip(theta, *self.theta_limits)
+        phi, theta_b, _, _ = self.solve(theta)
+        psi = self.psi0 + theta
+        return self.a * np.sin(theta_b - phi) / (self.c * np.sin(theta_b - psi))
+
+    def ratio_paper_form(self, theta):
+        """Eq. 7 exactly as printed, ``a cos(th_m - th_b) / (c sin(th - th_b))`` [-].
+
+        Uses ``th_m = phi + pi/2`` and ``th = psi``; equals ``-ratio(theta)``.
+        """
+        phi, theta_b, _, _ = self.solve(theta)
+        psi = self.psi0 + np.asarray(theta, dtype=float)
+        return self.a * np.cos(phi + np.pi / 2 - theta_b) / (self.c * np.sin(psi - theta_b))
+
+    def motor_torque(self, u_a, theta):
+        """Eq. 7: gearbox-output torque u_m [N m] for ankle torque u_a [N m] at theta [rad]."""
+        return np.asarray(u_a) * self.ratio(theta)
+
+    def crank_angle(self, theta):
+        """Crank angle phi [rad] that holds the ankle at theta [rad] with a rigid coupler."""
+        return self.solve(theta)[0]
