@@ -23,7 +23,10 @@ from controllers.mpc_problem import ramp_weights
 
 def build_mpc(cfg: MPCConfig, nominal: AnkleParams) -> MPCController:
     """The paper's MPC with the scenario's settings and the nominal model."""
-    plant = LinearAnklePlant(nominal.inertia, nominal.damping, nominal.stiffness, 1.0 / cfg.rate_hz)
+    plant = LinearAnklePlant(
+        nominal.inertia, nominal.damping, nominal.stiffness, cfg.prediction_dt
+    )
+    torque_map = DNSEA.torque_map()
     problem = MPCProblem(
         plant,
         cfg.horizon_n,
@@ -32,8 +35,9 @@ def build_mpc(cfg: MPCConfig, nominal: AnkleParams) -> MPCController:
         r=ramp_weights(cfg.r_weight, cfg.horizon_m, cfg.ramp_step, rising=True),
         s=ramp_weights(cfg.s_weight, cfg.horizon_m, cfg.ramp_step, rising=True),
         u_m_max=cfg.u_m_max_nm,
-        ratio=DNSEA.torque_map().ratio,
+        ratio=torque_map.ratio,
         penalty_power=cfg.penalty_power,
+        ratio_scalar=torque_map.ratio_scalar,
     )
     solver = PaperSolver(cfg.iterations, cfg.newton_iterations, cfg.eta, cfg.gn_lambda)
     return MPCController(problem, solver, alpha=cfg.alpha, hold_last=cfg.hold_last)
@@ -92,11 +96,19 @@ def build_controllers(sc: Scenario, nominal: AnkleParams) -> Controllers:
     if sc.eso.enabled:
         e = sc.eso
         eso = ExtendedStateObserver(
-            nominal.inertia, nominal.damping, nominal.stiffness, 1.0 / e.rate_hz,
-            e.omega0_rad_s, e.alphas, e.delta_rad, e.include_stiffness, e.substeps,
-        )  # fmt: skip
+            nominal.inertia,
+            nominal.damping,
+            nominal.stiffness,
+            1.0 / e.rate_hz,
+            e.omega0_rad_s,
+            e.alphas,
+            e.delta_rad,
+            e.include_stiffness,
+            e.substeps,
+        )
     if c.kind == "pd":
-        return Controllers(PDController(c.kp_nm_per_rad, c.kd_nms_per_rad), None, eso, False,
-                           np.empty(0))  # fmt: skip
-    offsets = np.arange(1, c.horizon_n + 1) / c.rate_hz
+        return Controllers(
+            PDController(c.kp_nm_per_rad, c.kd_nms_per_rad), None, eso, False, np.empty(0)
+        )
+    offsets = np.arange(1, c.horizon_n + 1) * c.prediction_dt
     return Controllers(None, build_mpc(c, nominal), eso, c.use_eso_state, offsets)

@@ -36,13 +36,16 @@ class AnkleParams:
 
 # J, B, K are in the paper's ref. [9], which is not available. They are calibrated to the
 # two settling times the paper reports for a 0.1 rad step (Section 3): the PD (Kp 200,
-# Kd 4, 1 kHz) settles in 54 ms and the MPC in 127 ms (2 % band about the final value).
-# See docs/parameters.md for the calibration sweep; tests/test_params.py checks both.
-# For the PD with no delay, 4 / (zeta w_n) = 8 J / (Kd + B) ~ 54 ms pins J / (Kd + B);
-# NOTES.md's first estimate J ~ 0.03, B ~ 0.5, K ~ 5 already lands there. K barely moves
-# either settling time; 5 N m/rad is the passive ankle stiffness of a relaxed, unloaded
-# foot in an orthosis shell, of the order of the literature's low-load values.
-NOMINAL_ANKLE = AnkleParams(inertia=0.03, damping=0.5, stiffness=5.0)
+# Kd 4, 1 kHz) settles in 54 ms and the MPC in 127 ms (2 % band about the final value,
+# measured from the step). For the PD, 4 / (zeta w_n) = 8 J / (Kd + B) ties J to B; the
+# sweep in docs/parameters.md puts PD = 54 ms on a contour from (J 0.03, B 0.38) to
+# (J 0.05, B 1.0). Along that contour the paper's MPC settles in 75-95 ms, never 127 ms
+# (which needs J >= 0.05 with B ~ 0, where the PD takes >= 90 ms): the two targets cannot
+# both be met, and the MPC's miss is reported, not tuned away (test_params.py, xfail).
+# J = 0.03 kg m^2 is NOTES.md's first estimate and lies where the PD's settling time is
+# smooth in B (53.4-54.9 ms for B = 0.36-0.42); B = 0.38 N m s/rad gives 53.9 ms. K barely
+# moves either time; 5 N m/rad is NOTES.md's estimate, a relaxed, unloaded ankle in a shell.
+NOMINAL_ANKLE = AnkleParams(inertia=0.03, damping=0.38, stiffness=5.0)
 
 # Plant modelling errors (Section 3): the simulated plant differs, the controllers do not.
 PME_FACTORS: dict[str, tuple[float, float]] = {
@@ -111,10 +114,12 @@ class DnSeaGeometry:
 
 DNSEA = DnSeaGeometry()
 
-# Recommended gearbox-output torque u_m_max of eq. 6 [N m]. Ref. [15]'s motor is not
-# available. Estimate: a ~60 W brushed DC motor of the kind used in AAFO prototypes
-# (nominal torque ~0.1 N m) behind a ~150:1 planetary gearhead at ~75 % efficiency gives
-# ~11 N m continuous; gearheads of that size are rated ~15 N m, which is the value taken.
-# Through the four-bar (ratio 0.27-0.47) it allows 32-55 N m at the ankle, the size of the
-# gait moment of a 40 kg user (1.35 N m/kg x 40 kg = 54 N m).
-U_M_MAX_NM = 15.0
+# Recommended gearbox-output torque u_m_max of eq. 6 [N m]. Ref. [15]'s motor and gearbox
+# are not available, so the limit is bounded from the paper's own results: its MPC+ESO
+# tracks the 40 kg gait disturbance (peak 1.35 N m/kg x 40 kg = 54 N m) as well as its
+# PD+ESO, so the penalty cannot bind at the gait's peak moment. Through this four-bar
+# (ratio up to 0.469 over the gait's range) that needs u_m_max >= 54 x 0.469 = 25 N m. A
+# 30 N m gearhead rating (a ~0.2 N m motor behind ~150:1 at ~90 % per stage) leaves a 20 %
+# margin; tests/test_params.py checks the bound. With 15 N m the penalty binds through
+# push-off and MPC+ESO's gait RMSE rises ~16x (docs/parameters.md).
+U_M_MAX_NM = 30.0

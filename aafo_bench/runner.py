@@ -30,8 +30,18 @@ from aafo_bench.plant import (
 from aafo_bench.reference import make_reference
 from aafo_bench.scenario import Scenario
 
-SIGNALS = ("t", "ref", "angle", "velocity", "u", "u_d", "tau_a", "tau_dist", "mpc_cost",
-           "mpc_iterations")  # fmt: skip
+SIGNALS = (
+    "t",
+    "ref",
+    "angle",
+    "velocity",
+    "u",
+    "u_d",
+    "tau_a",
+    "tau_dist",
+    "mpc_cost",
+    "mpc_iterations",
+)
 
 
 @dataclass

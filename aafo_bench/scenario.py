@@ -56,9 +56,7 @@ class StepReferenceConfig(_Model):
     time_s: NonNegFloat = 0.02
 
 
-ReferenceConfig = Annotated[
-    GaitReferenceConfig | StepReferenceConfig, Field(discriminator="kind")
-]
+ReferenceConfig = Annotated[GaitReferenceConfig | StepReferenceConfig, Field(discriminator="kind")]
 
 
 class NoDisturbance(_Model):
@@ -112,6 +110,7 @@ class MPCConfig(_Model):
 
     kind: Literal["mpc"]
     rate_hz: PosFloat = 100.0
+    prediction_dt_s: PosFloat | None = None
     horizon_n: Annotated[int, Field(ge=1, le=100)] = 5
     horizon_m: Annotated[int, Field(ge=1, le=100)] = 3
     q_weight: PosFloat = 10.0
@@ -128,11 +127,17 @@ class MPCConfig(_Model):
     u_m_max_nm: PosFloat = U_M_MAX_NM
     use_eso_state: bool = True
 
+    @property
+    def prediction_dt(self) -> float:
+        """Prediction step [s]; the control period unless ``prediction_dt_s`` is set."""
+        return self.prediction_dt_s if self.prediction_dt_s is not None else 1.0 / self.rate_hz
+
     @model_validator(mode="after")
     def _horizons(self) -> MPCConfig:
         if self.horizon_m > self.horizon_n:
-            raise ValueError(f"horizon_m ({self.horizon_m}) must not exceed horizon_n "
-                             f"({self.horizon_n})")  # fmt: skip
+            raise ValueError(
+                f"horizon_m ({self.horizon_m}) must not exceed horizon_n ({self.horizon_n})"
+            )
         return self
 
 

@@ -55,8 +55,13 @@ class MPCController:
         """
         stage = Stage(angle=float(angle), velocity=float(velocity), ref=ref, u_d=float(u_d))
         u0 = initial_horizon(
-            self.problem.plant, stage.angle, stage.velocity, ref, self.problem.m,
-            self.alpha, self.hold_last,
-        )  # fmt: skip
+            self.problem.plant,
+            stage.angle,
+            stage.velocity,
+            ref,
+            self.problem.m,
+            self.alpha,
+            self.hold_last,
+        )
         self.last = self.solver.solve(self.problem, stage, u0)
         return float(self.last.u[0])

@@ -45,6 +45,15 @@ class Stage:
     ref: np.ndarray
     u_d: float = 0.0
 
+    @property
+    def ref_list(self) -> list[float]:
+        """``ref`` as Python floats, computed once per stage (the cost's hot loop reads it)."""
+        cached = self.__dict__.get("_ref_list")
+        if cached is None:
+            cached = [float(v) for v in self.ref]
+            object.__setattr__(self, "_ref_list", cached)
+        return cached
+
 
 class MPCProblem:
     """Cost of eq. 5 for a control sequence ``u`` of length M.
@@ -67,6 +76,8 @@ class MPCProblem:
         s: penalty weights, shape (M,) [1/(N m)^2].
         u_m_max: recommended gearbox-output torque [N m].
         ratio: ankle angle [rad] -> u_m / u_a [-], vectorised (eq. 7).
+        ratio_scalar: the same map for one float, used by the fast ``cost``; defaults to
+            ``ratio`` called on a float.
         penalty_power: 1 weighs C_a once; 2 squares it again (the literal ``||C_a||_S^2``).
     """
 
@@ -81,6 +92,7 @@ class MPCProblem:
         u_m_max: float,
         ratio: Callable[[np.ndarray], np.ndarray],
         penalty_power: int = 1,
+        ratio_scalar: Callable[[float], float] | None = None,
     ) -> None:
         if not 1 <= horizon_m <= horizon_n:
             raise ValueError(f"need 1 <= M <= N, got M={horizon_m}, N={horizon_n}")
@@ -95,6 +107,10 @@ class MPCProblem:
         self.u_m_max = float(u_m_max)
         self.ratio = ratio
         self.penalty_power = int(penalty_power)
+        self.ratio_scalar = ratio_scalar or (lambda th: float(ratio(th)))
+        self._q = self.q.tolist()
+        self._r = self.r.tolist()
+        self._s = self.s.tolist()
 
     def expand(self, u: np.ndarray) -> np.ndarray:
         """The N-step input sequence, holding u_M to the end of the horizon [N m]."""
@@ -129,7 +145,32 @@ class MPCProblem:
         return (excess * excess) ** self.penalty_power
 
     def cost(self, u: np.ndarray, stage: Stage) -> float:
-        """Eq. 5 [-]."""
+        """Eq. 5 [-], in plain float arithmetic; ``cost_reference`` is the array form."""
+        a00, a01, a10, a11 = self.plant._a
+        b0, b1 = self.plant._b
+        q, r, s, umax, ratio = self._q, self._r, self._s, self.u_m_max, self.ratio_scalar
+        ref = stage.ref_list
+        u_d = stage.u_d
+        uu = u.tolist() if isinstance(u, np.ndarray) else u
+        m = self.m
+        th, om = stage.angle, stage.velocity
+        total = 0.0
+        ui = 0.0
+        for i in range(self.n):
+            if i < m:
+                ui = uu[i]
+                total += r[i] * ui * ui
+                excess = abs((ui - u_d) * ratio(th)) - umax
+                if excess > 0.0:
+                    pen = excess * excess
+                    total += s[i] * (pen * pen if self.penalty_power == 2 else pen)
+            th, om = a00 * th + a01 * om + b0 * ui, a10 * th + a11 * om + b1 * ui
+            e = ref[i] - th
+            total += q[i] * e * e
+        return total
+
+    def cost_reference(self, u: np.ndarray, stage: Stage) -> float:
+        """Eq. 5 [-] from the array helpers ``predict``, ``motor_torque`` and ``penalty``."""
         ends, starts = self.predict(u, stage)
         err = stage.ref - ends
         c_track = float(self.q @ (err * err))

@@ -74,34 +74,36 @@ class PaperSolver:
         self.gamma0 = float(gamma0)
 
     def solve(self, problem: MPCProblem, stage: Stage, u0: np.ndarray) -> SolveResult:
-        """Minimise ``problem.cost`` from the initial guess u0 [N m]."""
+        """Minimise ``problem.cost`` from the initial guess u0 [N m].
+
+        The loop runs on Python floats: for M = 3, numpy's per-call overhead would cost
+        more than the arithmetic.
+        """
         t0 = time.perf_counter()
         cost = problem.cost
-        u = np.array(u0, dtype=float)
+        u = [float(v) for v in u0]
+        m = len(u)
         c = cost(u, stage)
         c_init = c
-        shift = np.where(u != 0.0, u * self.eta, self.eta)
-        u_prev = u + shift
+        u_prev = [v + (v * self.eta if v != 0.0 else self.eta) for v in u]
         c_prev = cost(u_prev, stage)
         evals = 2
         gamma = self.gamma0
+        lam = self.lam
         status = "max_iterations"
         k = 0
-        for k in range(1, self.iterations + 1):
-            du = u - u_prev
-            moved = du != 0.0
-            slope = np.zeros_like(u)
-            slope[moved] = (c - c_prev) / du[moved]
+        for k in range(1, self.iterations + 1):  # noqa: B007 - k is reported
+            dc = c - c_prev
+            slope = [dc / (u[j] - u_prev[j]) if u[j] != u_prev[j] else 0.0 for j in range(m)]
             if k <= self.newton_iterations:
-                step = np.zeros_like(u)
-                nz = slope != 0.0
-                step[nz] = c / slope[nz]
+                step = [c / sj if sj != 0.0 else 0.0 for sj in slope]
             else:
-                step = slope * (c / (slope @ slope + self.lam))
-            if not np.any(step):
+                scale = c / (sum(sj * sj for sj in slope) + lam)
+                step = [sj * scale for sj in slope]
+            if not any(step):
                 status = "stalled"
                 break
-            u_trial = u - gamma * step
+            u_trial = [u[j] - gamma * step[j] for j in range(m)]
             c_trial = cost(u_trial, stage)
             evals += 1
             if c_trial < c:
@@ -112,7 +114,7 @@ class PaperSolver:
                 u_prev, c_prev = u_trial, c_trial
                 gamma *= 0.5
         return SolveResult(
-            u=u,
+            u=np.array(u),
             cost=c,
             initial_cost=c_init,
             iterations=k,

@@ -18,6 +18,8 @@ is also the virtual-work ratio ``d psi / d phi``, which the tests check.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -49,7 +51,7 @@ class FourBarTorqueMap:
         self.a = float(crank)
         self.b = float(coupler)
         self.c = float(rocker)
-        self.pivot = np.asarray(crank_pivot, dtype=float)
+        self.pivot = (float(crank_pivot[0]), float(crank_pivot[1]))
         self.psi0 = float(rocker_angle0)
         self.branch = 1.0 if branch >= 0 else -1.0
         self.theta_limits = (float(theta_limits[0]), float(theta_limits[1]))
@@ -64,7 +66,8 @@ class FourBarTorqueMap:
         theta = np.asarray(theta, dtype=float)
         psi = self.psi0 + theta
         q = np.stack([self.c * np.cos(psi), self.c * np.sin(psi)], axis=-1)
-        dvec = q - self.pivot
+        pivot = np.asarray(self.pivot)
+        dvec = q - pivot
         dist = np.hypot(dvec[..., 0], dvec[..., 1])
         ex = dvec / dist[..., None]
         ey = np.stack([-ex[..., 1], ex[..., 0]], axis=-1)
@@ -72,8 +75,8 @@ class FourBarTorqueMap:
         h2 = self.a**2 - along**2
         if np.any(h2 < 0.0):
             raise ValueError("four-bar cannot close at the requested ankle angle")
-        p = self.pivot + along[..., None] * ex + self.branch * np.sqrt(h2)[..., None] * ey
-        crank_vec = p - self.pivot
+        p = pivot + along[..., None] * ex + self.branch * np.sqrt(h2)[..., None] * ey
+        crank_vec = p - pivot
         phi = np.arctan2(crank_vec[..., 1], crank_vec[..., 0])
         coupler_vec = q - p
         theta_b = np.arctan2(coupler_vec[..., 1], coupler_vec[..., 0])
@@ -85,6 +88,23 @@ class FourBarTorqueMap:
         phi, theta_b, _, _ = self.solve(theta)
         psi = self.psi0 + theta
         return self.a * np.sin(theta_b - phi) / (self.c * np.sin(theta_b - psi))
+
+    def ratio_scalar(self, theta: float) -> float:
+        """``ratio`` for one angle in plain float arithmetic (the MPC's hot path) [-]."""
+        lo, hi = self.theta_limits
+        theta = lo if theta < lo else hi if theta > hi else theta
+        psi = self.psi0 + theta
+        qx, qz = self.c * math.cos(psi), self.c * math.sin(psi)
+        dx, dz = qx - self.pivot[0], qz - self.pivot[1]
+        dist = math.hypot(dx, dz)
+        ex, ez = dx / dist, dz / dist
+        along = (self.a * self.a - self.b * self.b + dist * dist) / (2.0 * dist)
+        h = self.branch * math.sqrt(max(self.a * self.a - along * along, 0.0))
+        px = self.pivot[0] + along * ex - h * ez
+        pz = self.pivot[1] + along * ez + h * ex
+        phi = math.atan2(pz - self.pivot[1], px - self.pivot[0])
+        theta_b = math.atan2(qz - pz, qx - px)
+        return self.a * math.sin(theta_b - phi) / (self.c * math.sin(theta_b - psi))
 
     def ratio_paper_form(self, theta):
         """Eq. 7 exactly as printed, ``a cos(th_m - th_b) / (c sin(th - th_b))`` [-].

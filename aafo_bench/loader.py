@@ -1,0 +1,185 @@
+"""Read scenario YAML into validated ``Scenario`` objects, or fail with one clear message.
+
+Every failure raises ``InputError`` whose text names the file, the key and the bad value.
+The CLI prints it and exits with code 2 before anything is written.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+from aafo_bench.scenario import Scenario
+
+
+class InputError(Exception):
+    """Bad user input: a missing file, malformed YAML or an invalid scenario."""
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that also rejects a key given twice in one mapping."""
+
+
+def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False):
+    seen: set[Any] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"key {key!r} is given twice", key_node.start_mark
+            )
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _where(err: yaml.YAMLError) -> str:
+    mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
+    return f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    """Parse a scenario file as plain data (no tags that build objects, no duplicate keys)."""
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read: {exc}") from None
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)
+    except yaml.constructor.ConstructorError as exc:
+        problem = exc.problem or str(exc)
+        if "could not determine a constructor" in problem:
+            problem = (
+                f"YAML tag {exc.problem.split('tag ')[-1]} is not allowed: "
+                "scenario files hold plain data only"
+            )
+        raise InputError(f"{path}: {_where(exc)}{problem}") from None
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise InputError(f"{path}: malformed YAML: {_where(exc)}{problem}") from None
+    if not isinstance(data, dict):
+        got = type(data).__name__ if data is not None else "an empty file"
+        raise InputError(f"{path}: a scenario must be a mapping of keys to values, got {got}")
+    return data
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Parse ``--set a.b.c=value``; the value is read as YAML (``0.5``, ``true``, ``[1, 2]``)."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key or any(not part for part in key.split(".")):
+        raise InputError(f"--set {text!r}: expected KEY=VALUE, for example eso.rate_hz=1000")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError:
+        raise InputError(f"--set {key}: cannot read the value {raw!r}") from None
+    return key.split("."), value
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """A copy of ``data`` with each ``KEY=VALUE`` override set (nested keys by dots)."""
+    import copy
+
+    out = copy.deepcopy(data)
+    for text in overrides:
+        keys, value = parse_override(text)
+        node = out
+        for k in keys[:-1]:
+            child = node.get(k)
+            if not isinstance(child, dict):
+                child = {}
+                node[k] = child
+            node = child
+        node[keys[-1]] = value
+    return out
+
+
+def _format_loc(loc: tuple) -> str:
+    parts: list[str] = []
+    for item in loc:
+        if isinstance(item, int):
+            parts.append(f"[{item}]")
+        elif item in ("pd", "mpc", "gait", "step", "none", "sine") and parts:
+            continue  # pydantic's tag of the union member, not a key of the file
+        else:
+            parts.append(("." if parts else "") + str(item))
+    return "".join(parts) or "(top level)"
+
+
+def _format_validation(path: Path, exc: ValidationError) -> str:
+    lines = []
+    for err in exc.errors(include_url=False):
+        loc = _format_loc(err["loc"])
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            lines.append(f"{path}: {loc}: unknown key (value {err['input']!r})")
+        elif err["type"] == "missing":
+            lines.append(f"{path}: {loc}: required key is missing")
+        elif err["type"] == "value_error":
+            lines.append(f"{path}: {msg.removeprefix('Value error, ')}")
+        else:
+            lines.append(f"{path}: {loc}: {msg} (got {err['input']!r})")
+    return "\n".join(lines)
+
+
+def load_scenario(path: Path, overrides: list[str] | None = None) -> Scenario:
+    """Read and validate one scenario file.
+
+    Args:
+        path: a ``.yaml`` file.
+        overrides: ``KEY=VALUE`` strings applied before validation.
+
+    Raises:
+        InputError: with every problem found, each naming the file, key and value.
+    """
+    data = apply_overrides(read_yaml(path), overrides or [])
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise InputError(_format_validation(path, exc)) from None
+
+
+def scenario_files(paths: list[Path]) -> list[Path]:
+    """Expand folders into their ``*.yaml`` / ``*.yml`` files, sorted; keep files as given."""
+    out: list[Path] = []
+    for p in paths:
+        if p.is_dir():
+            found = sorted([*p.glob("*.yaml"), *p.glob("*.yml")])
+            if not found:
+                raise InputError(f"{p}: folder holds no .yaml scenario files")
+            out.extend(found)
+        elif p.exists():
+            out.append(p)
+        else:
+            raise InputError(f"{p}: no such file or folder")
+    return out
+
+
+def load_all(paths: list[Path], overrides: list[str] | None = None) -> list[Scenario]:
+    """Load every scenario first, so that a bad file stops the run before anything is written.
+
+    Raises:
+        InputError: all problems in all files, or two scenarios sharing a name.
+    """
+    errors: list[str] = []
+    scenarios: list[Scenario] = []
+    origin: dict[str, Path] = {}
+    for f in scenario_files(paths):
+        try:
+            sc = load_scenario(f, overrides)
+        except InputError as exc:
+            errors.append(str(exc))
+            continue
+        if sc.name in origin:
+            errors.append(f"{f}: name: {sc.name!r} is already used by {origin[sc.name]}")
+        origin[sc.name] = f
+        scenarios.append(sc)
+    if errors:
+        raise InputError("\n".join(errors))
+    return scenarios

@@ -1,0 +1,79 @@
+"""Scores of a run: tracking error, torque, per-call controller timing, settling time."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from aafo_bench import __version__
+from aafo_bench.runner import RunResult
+
+
+def timing_stats(ns: np.ndarray) -> dict[str, float]:
+    """Mean, standard deviation and maximum of per-call times, in microseconds."""
+    us = np.asarray(ns, dtype=float) / 1e3
+    if us.size == 0:
+        return {"mean": 0.0, "std": 0.0, "max": 0.0, "calls": 0}
+    return {
+        "mean": float(us.mean()),
+        "std": float(us.std()),
+        "max": float(us.max()),
+        "calls": int(us.size),
+    }
+
+
+def settling_time(t: np.ndarray, y: np.ndarray, t_step: float, band: float) -> float:
+    """Time after ``t_step`` from which ``y`` stays within ``band`` of its final value [s].
+
+    Args:
+        t: sample times [s].
+        y: response [rad].
+        t_step: time of the step [s].
+        band: half-width of the settling band [rad] (2 % of the step in the tests).
+
+    Returns:
+        The settling time [s], or ``inf`` if the response never settles.
+    """
+    final = y[-1]
+    outside = np.flatnonzero(np.abs(y - final) > band)
+    if outside.size == 0:
+        return 0.0
+    last = outside[-1]
+    if last + 1 >= t.size:
+        return float("inf")
+    return float(t[last + 1] - t_step)
+
+
+def compute_metrics(result: RunResult) -> dict[str, Any]:
+    """The metrics.json content of a run."""
+    sc = result.scenario
+    s = result.samples
+    window = s["t"] >= sc.metrics.settle_s - 1e-12
+    err = s["ref"][window] - s["angle"][window]
+    tau = s["tau_a"][window]
+    out: dict[str, Any] = {
+        "scenario": sc.name,
+        "controller": sc.controller_label,
+        "disturbance": sc.disturbance.kind,
+        "plant_variant": sc.plant.variant,
+        "seed": sc.seed,
+        "rmse_rad": float(np.sqrt(np.mean(err * err))),
+        "max_abs_error_rad": float(np.max(np.abs(err))),
+        "rmse_window_s": [float(sc.metrics.settle_s), float(sc.duration_s)],
+        "mean_abs_torque_nm": float(np.mean(np.abs(tau))),
+        "peak_torque_nm": float(np.max(np.abs(tau))),
+        "sim_time_s": float(sc.duration_s),
+        "wall_time_s": float(result.wall_time_s),
+        "realtime_factor": float(sc.duration_s / max(result.wall_time_s, 1e-12)),
+        "timing_us": {k: timing_stats(v) for k, v in result.timing_ns.items()},
+        "aafo_bench_version": __version__,
+    }
+    if result.mpc_costs.size:
+        c0, c = result.mpc_initial_costs, result.mpc_costs
+        out["mpc"] = {
+            "solves": int(c.size),
+            "mean_cost": float(c.mean()),
+            "mean_cost_ratio_to_initial_guess": float(np.mean(c / np.maximum(c0, 1e-300))),
+        }
+    return out

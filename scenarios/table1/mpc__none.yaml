@@ -1,0 +1,28 @@
+# Table 1 of DeBoer et al. (2023): MPC, none disturbance.
+# Paper RMSE is in aafo_bench/paper.py; `aafo-bench reproduce table1` compares.
+name: t1_mpc_none
+seed: 0
+duration_s: 4.4              # four strides of 1.1 s
+plant:
+  variant: nominal
+  timestep_s: 0.0001
+gait:
+  period_s: 1.1
+  angle_range_rad: 0.57      # Winter's stride scaled to the paper's range
+  peak_moment_nm_per_kg: 1.35
+reference:
+  kind: gait
+disturbance:
+  kind: none
+controller:
+  kind: mpc
+  rate_hz: 100.0
+  horizon_n: 5
+  horizon_m: 3
+  alpha: 0.65             # initial-horizon saturation gain (eq. 10)
+  iterations: 50           # x: total iterations
+  newton_iterations: 2     # z: Newton-Raphson iterations before Gauss-Newton
+eso:
+  enabled: false
+metrics:
+  settle_s: 1.1              # RMSE over the last three strides (the paper's 3-step snapshot)
