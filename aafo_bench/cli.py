@@ -7,6 +7,7 @@ written). Anything else is a bug and shows its traceback.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -124,7 +125,7 @@ def _load_with_duration(paths, overrides, duration):
     scenarios = load_all(paths, overrides)
     if duration is None:
         return scenarios
-    if not duration > 0:
+    if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"--duration: must be a positive number of seconds (got {duration!r})")
     out = []
     for sc in scenarios:
@@ -136,10 +137,21 @@ def _load_with_duration(paths, overrides, duration):
     return out
 
 
+def _check_outputs(args) -> None:
+    """Refuse output paths that cannot be written, before anything runs."""
+    out = getattr(args, "out", None)
+    if out is not None and out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a folder")
+    json_path = getattr(args, "json", None)
+    if json_path is not None and json_path.is_dir():
+        raise InputError(f"--json {json_path}: is a folder, expected a file name")
+
+
 def cmd_run(args) -> int:
     from aafo_bench.execute import run_many, summary_line
 
     scenarios = _load_with_duration(args.paths, args.overrides, args.duration)
+    _check_outputs(args)
     t0 = time.perf_counter()
     n = len(scenarios)
     if not args.quiet:
@@ -158,6 +170,7 @@ def cmd_reproduce(args) -> int:
     folder = args.scenarios or scenarios_dir() / args.table
     scenarios = load_all([folder], args.overrides)
     check_grid(args.table, scenarios)
+    _check_outputs(args)
     t0 = time.perf_counter()
     results: list[dict] = [{}] * len(scenarios)
     for k, (i, metrics) in enumerate(run_many(scenarios, args.out, args.jobs), start=1):

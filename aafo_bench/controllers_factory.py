@@ -23,9 +23,7 @@ from controllers.mpc_problem import ramp_weights
 
 def build_mpc(cfg: MPCConfig, nominal: AnkleParams) -> MPCController:
     """The paper's MPC with the scenario's settings and the nominal model."""
-    plant = LinearAnklePlant(
-        nominal.inertia, nominal.damping, nominal.stiffness, cfg.prediction_dt
-    )
+    plant = LinearAnklePlant(nominal.inertia, nominal.damping, nominal.stiffness, cfg.prediction_dt)
     torque_map = DNSEA.torque_map()
     problem = MPCProblem(
         plant,

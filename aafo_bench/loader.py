@@ -76,9 +76,10 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     if not sep or not key or any(not part for part in key.split(".")):
         raise InputError(f"--set {text!r}: expected KEY=VALUE, for example eso.rate_hz=1000")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
-    except yaml.YAMLError:
-        raise InputError(f"--set {key}: cannot read the value {raw!r}") from None
+        value = yaml.load(raw, Loader=_UniqueKeyLoader) if raw.strip() else ""
+    except yaml.YAMLError as exc:
+        why = getattr(exc, "problem", None) or "malformed YAML"
+        raise InputError(f"--set {key}: cannot read the value {raw!r}: {why}") from None
     return key.split("."), value
 
 
@@ -121,9 +122,13 @@ def _format_validation(path: Path, exc: ValidationError) -> str:
             lines.append(f"{path}: {loc}: unknown key (value {err['input']!r})")
         elif err["type"] == "missing":
             lines.append(f"{path}: {loc}: required key is missing")
-        elif err["type"] == "value_error":
-            lines.append(f"{path}: {msg.removeprefix('Value error, ')}")
+        elif err["type"] == "value_error" and isinstance(err["input"], dict):
+            # A model's own check; its message starts with the key it is about, relative to
+            # that model, so prefix the model's place (controller + horizon_m ...).
+            msg = msg.removeprefix("Value error, ")
+            lines.append(f"{path}: {loc}.{msg}" if err["loc"] else f"{path}: {msg}")
         else:
+            msg = msg.removeprefix("Value error, ")
             lines.append(f"{path}: {loc}: {msg} (got {err['input']!r})")
     return "\n".join(lines)
 
@@ -167,6 +172,8 @@ def load_all(paths: list[Path], overrides: list[str] | None = None) -> list[Scen
     Raises:
         InputError: all problems in all files, or two scenarios sharing a name.
     """
+    for text in overrides or []:
+        parse_override(text)  # a malformed --set is one message, not one per file
     errors: list[str] = []
     scenarios: list[Scenario] = []
     origin: dict[str, Path] = {}

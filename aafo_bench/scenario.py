@@ -9,14 +9,23 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from aafo_bench.params import NOMINAL_ANKLE, U_M_MAX_NM
 
-PosFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-NonNegFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Exponent = Annotated[float, Field(gt=0.0, le=1.0)]
+
+def _no_bool(value):
+    """YAML 1.1 reads ``yes``/``on`` as true; a number field must not take it as 1."""
+    if isinstance(value, bool):
+        raise ValueError("expected a number, got a boolean")
+    return value
+
+
+_Number = Annotated[float, BeforeValidator(_no_bool)]
+PosFloat = Annotated[_Number, Field(gt=0.0, allow_inf_nan=False)]
+NonNegFloat = Annotated[_Number, Field(ge=0.0, allow_inf_nan=False)]
+Finite = Annotated[_Number, Field(allow_inf_nan=False)]
+Exponent = Annotated[_Number, Field(gt=0.0, le=1.0)]
 
 
 class _Model(BaseModel):

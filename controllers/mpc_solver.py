@@ -92,7 +92,7 @@ class PaperSolver:
         lam = self.lam
         status = "max_iterations"
         k = 0
-        for k in range(1, self.iterations + 1):  # noqa: B007 - k is reported
+        for k in range(1, self.iterations + 1):
             dc = c - c_prev
             slope = [dc / (u[j] - u_prev[j]) if u[j] != u_prev[j] else 0.0 for j in range(m)]
             if k <= self.newton_iterations:

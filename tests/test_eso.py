@@ -27,8 +27,18 @@ def test_fal_is_odd_continuous_and_linear_inside_delta():
     assert fal(0.7, 1.0, d) == 0.7
 
 
-def _closed_loop(tau_dist, alphas, rate_hz, plant_j=J, plant_b=B, t_end=1.0, kp=200.0, kd=4.0,
-                 include_stiffness=True, compensate=True):
+def _closed_loop(
+    tau_dist,
+    alphas,
+    rate_hz,
+    plant_j=J,
+    plant_b=B,
+    t_end=1.0,
+    kp=200.0,
+    kd=4.0,
+    include_stiffness=True,
+    compensate=True,
+):
     """Exact (matrix-exponential) plant, PD at 1 kHz, ESO at rate_hz, constant disturbance."""
     h = 1e-4
     a = np.array([[0, 1], [-K / plant_j, -plant_b / plant_j]])
@@ -59,7 +69,7 @@ def _closed_loop(tau_dist, alphas, rate_hz, plant_j=J, plant_b=B, t_end=1.0, kp=
 @pytest.mark.parametrize("alphas", [(1.0, 1.0, 1.0), (1.0, 0.5, 0.25)])
 def test_estimate_converges_to_a_constant_disturbance_torque(alphas):
     rate = 200.0 if alphas[1] == 1.0 else 10000.0  # Han's fal needs the fine rate (D2)
-    x, ud, eso = _closed_loop(tau_dist=-8.0, alphas=alphas, rate_hz=rate)
+    x, _, eso = _closed_loop(tau_dist=-8.0, alphas=alphas, rate_hz=rate)
     # u_d = J z3 estimates tau_dist: the sign convention of docs/decisions.md (D1).
     assert eso.u_d == pytest.approx(-8.0, abs=1e-3)
     # Compensated: the loop behaves like the nominal, undisturbed one (angle back at 0).

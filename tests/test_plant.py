@@ -81,8 +81,22 @@ def test_pme_variants_scale_the_true_plant():
     assert true_ankle("pme2").stiffness == NOMINAL_ANKLE.stiffness
 
 
-NAMED_TAGS = {"body", "joint", "geom", "site", "camera", "light", "motor", "general",
-              "jointpos", "jointvel", "actuatorfrc", "position", "tendon", "equality"}  # fmt: skip
+NAMED_TAGS = {
+    "body",
+    "joint",
+    "geom",
+    "site",
+    "camera",
+    "light",
+    "motor",
+    "general",
+    "jointpos",
+    "jointvel",
+    "actuatorfrc",
+    "position",
+    "tendon",
+    "equality",
+}
 
 
 def test_every_mjcf_element_has_a_name():

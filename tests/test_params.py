@@ -1,0 +1,77 @@
+"""Each calibration target of aafo_bench/params.py as a test."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aafo_bench.metrics import settling_time
+from aafo_bench.paper import MPC_SETTLING_S, PD_SETTLING_S
+from aafo_bench.params import DNSEA, NOMINAL_ANKLE, U_M_MAX_NM
+from aafo_bench.runner import run
+from aafo_bench.scenario import Scenario
+
+
+def _step_settling(kind: str) -> float:
+    sc = Scenario(
+        name="step",
+        duration_s=0.6,
+        controller={"kind": kind},
+        reference={"kind": "step", "amplitude_rad": 0.1, "time_s": 0.02},
+        metrics={"sample_hz": 10000},
+    )
+    s = run(sc).samples
+    after = s["t"] >= 0.02
+    return settling_time(s["t"][after], s["angle"][after], 0.02, 0.02 * 0.1)
+
+
+def test_pd_settles_a_0p1_rad_step_in_54_ms():
+    assert _step_settling("pd") == pytest.approx(PD_SETTLING_S, rel=0.03)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the paper's MPC settles in 127 ms; ours in ~83 ms with J, B fitted to the PD's "
+    "54 ms. No J, B on the PD's contour gives both (docs/parameters.md).",
+)
+def test_mpc_settles_a_0p1_rad_step_in_127_ms():
+    assert _step_settling("mpc") == pytest.approx(MPC_SETTLING_S, rel=0.10)
+
+
+def test_mpc_settling_time_is_what_the_closing_note_reports():
+    """The measured miss, bounded so a regression in either direction shows up."""
+    assert 0.070 < _step_settling("mpc") < 0.095
+
+
+def test_pd_settling_agrees_with_the_second_order_estimate():
+    """Independent check of the calibration: 2 % settling of the PD + plant, analytically."""
+    j, b, k = NOMINAL_ANKLE.inertia, NOMINAL_ANKLE.damping, NOMINAL_ANKLE.stiffness
+    wn = np.sqrt((200.0 + k) / j)
+    zeta = (4.0 + b) / (2 * np.sqrt((200.0 + k) * j))
+    t = np.linspace(0, 0.3, 300001)
+    wd = wn * np.sqrt(1 - zeta**2)
+    y = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
+    analytic = settling_time(t, y, 0.0, 0.02)
+    assert _step_settling("pd") == pytest.approx(analytic, abs=2e-3)  # 1 kHz sampling
+
+
+def test_u_m_max_leaves_the_gait_peak_unpenalised():
+    """u_m_max >= 54 N m times the largest ratio over the gait's range (params.py)."""
+    theta = np.linspace(-0.40, 0.17, 200)
+    peak_ankle = 1.35 * 40.0
+    assert U_M_MAX_NM >= peak_ankle * np.abs(DNSEA.torque_map().ratio(theta)).max()
+
+
+def test_four_bar_is_a_grashof_crank_rocker_with_normal_crank_at_neutral():
+    a, b, c = DNSEA.crank, DNSEA.coupler, DNSEA.rocker
+    d = float(np.hypot(*DNSEA.crank_pivot))
+    links = sorted([a, b, c, d])
+    assert links[0] + links[3] <= links[1] + links[2]  # Grashof
+    assert a == links[0]  # the crank is shortest: it turns fully
+    phi, theta_b, _, _ = DNSEA.torque_map().solve(0.0)
+    assert np.cos(theta_b - phi) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_gait_range_fits_inside_the_working_range():
+    lo, hi = DNSEA.working_range
+    assert lo <= -0.40 and hi >= 0.17

@@ -1,0 +1,68 @@
+"""The scheduled loop: integer rates, event counts, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from aafo_bench.runner import run
+from aafo_bench.scenario import Scenario
+
+
+def _scenario(**kw) -> Scenario:
+    base = dict(
+        name="s",
+        duration_s=0.3,
+        controller={"kind": "mpc"},
+        eso={"enabled": True},
+        disturbance={"kind": "sine"},
+        sensors={"angle_noise_rad": 1e-3},
+        seed=11,
+    )
+    base.update(kw)
+    return Scenario(**base)
+
+
+def test_a_rate_that_is_not_a_whole_number_of_steps_is_an_error():
+    with pytest.raises(ValidationError, match=r"controller.rate_hz = 300 Hz is not a whole"):
+        _scenario(controller={"kind": "pd", "rate_hz": 300.0})
+    with pytest.raises(ValidationError, match=r"eso.rate_hz = 3000 Hz"):
+        _scenario(eso={"enabled": True, "rate_hz": 3000.0})
+
+
+def test_rates_become_tick_counts():
+    sc = _scenario(plant={"timestep_s": 5e-5})
+    assert sc.ticks(100.0) == 200 and sc.ticks(200.0) == 100 and sc.ticks(20000.0) == 1
+
+
+def test_each_part_runs_at_its_rate():
+    sc = _scenario()
+    res = run(sc)
+    assert res.timing_ns["mpc"].size == round(0.3 * 100) + 1  # t = 0, 0.01, ..., 0.3
+    assert res.timing_ns["eso"].size == round(0.3 * 200)  # t = 0.005, ..., 0.3
+    assert res.samples["t"].size == round(0.3 * 1000) + 1
+    np.testing.assert_allclose(np.diff(res.samples["t"]), 1e-3, atol=1e-12)
+
+
+def test_torque_is_held_between_controller_ticks():
+    res = run(_scenario(eso={"enabled": False}))
+    u = res.samples["u"]
+    changes = np.flatnonzero(np.diff(u) != 0.0) + 1  # sample indices at 1 kHz
+    assert np.all(changes % 10 == 0)  # the MPC acts every 10 ms only
+
+
+def test_same_scenario_and_seed_are_bit_identical():
+    a, b = run(_scenario()), run(_scenario())
+    for k in a.samples:
+        assert a.samples[k].tobytes() == b.samples[k].tobytes(), k
+
+
+def test_another_seed_changes_the_noisy_run():
+    a, b = run(_scenario(seed=1)), run(_scenario(seed=2))
+    assert not np.array_equal(a.samples["angle"], b.samples["angle"])
+
+
+def test_run_starts_on_the_reference():
+    res = run(_scenario(sensors={"angle_noise_rad": 0.0}))
+    assert res.samples["angle"][0] == res.samples["ref"][0]
