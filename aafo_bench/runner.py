@@ -54,6 +54,9 @@ class RunResult:
         timing_ns: controller part ("mpc", "eso", "pd") -> per-call wall times [ns].
         wall_time_s: wall time of the loop [s].
         mpc_initial_costs / mpc_costs: per solve, for the solver's own checks.
+        model: the compiled MuJoCo model that ran.
+        frames: body poses for 3D playback at ``metrics.frame_hz``: ``t`` (k,),
+            ``xpos`` (k, nbody, 3) [m] and ``xquat`` (k, nbody, 4) (w, x, y, z).
     """
 
     scenario: Scenario
@@ -62,6 +65,8 @@ class RunResult:
     wall_time_s: float
     mpc_initial_costs: np.ndarray = field(default_factory=lambda: np.empty(0))
     mpc_costs: np.ndarray = field(default_factory=lambda: np.empty(0))
+    model: mujoco.MjModel | None = None
+    frames: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def nominal_params(sc: Scenario) -> AnkleParams:
@@ -107,7 +112,8 @@ def run(sc: Scenario, progress=None) -> RunResult:
     p_eso = sc.ticks(sc.eso.rate_hz) if ctl.eso is not None else 0
     p_dist = sc.ticks(sc.metrics.disturbance_hz)
     p_smp = sc.ticks(sc.metrics.sample_hz)
-    periods = [p for p in (p_ctl, p_eso, p_dist, p_smp) if p > 0]
+    p_frm = sc.ticks(sc.metrics.frame_hz)
+    periods = [p for p in (p_ctl, p_eso, p_dist, p_smp, p_frm) if p > 0]
 
     # Named views, cached out of the loop.
     ctrl_torque = data.actuator(ACT_TORQUE).ctrl
@@ -126,6 +132,11 @@ def run(sc: Scenario, progress=None) -> RunResult:
     timing: dict[str, list[int]] = {k: [] for k in ctl.parts}
     mpc_c0: list[float] = []
     mpc_c: list[float] = []
+    n_frm = n_total // p_frm + 1
+    frm_t = np.zeros(n_frm)
+    frm_pos = np.zeros((n_frm, model.nbody, 3))
+    frm_quat = np.zeros((n_frm, model.nbody, 4))
+    i_frm = 0
 
     u = u_d = tau_a = 0.0
     tau_sum = 0.0  # integral of tau_a over the current ESO period [N m * ticks]
@@ -174,6 +185,12 @@ def run(sc: Scenario, progress=None) -> RunResult:
             if progress is not None and t >= next_progress:
                 progress(t / sc.duration_s)
                 next_progress += sc.duration_s / 20.0
+        if tick % p_frm == 0:
+            mujoco.mj_kinematics(model, data)
+            frm_t[i_frm] = t
+            frm_pos[i_frm] = data.xpos
+            frm_quat[i_frm] = data.xquat
+            i_frm += 1
         if tick >= n_total:
             break
         k = min(p - tick % p for p in periods)
@@ -190,4 +207,6 @@ def run(sc: Scenario, progress=None) -> RunResult:
         wall_time_s=wall,
         mpc_initial_costs=np.asarray(mpc_c0),
         mpc_costs=np.asarray(mpc_c),
+        model=model,
+        frames={"t": frm_t[:i_frm], "xpos": frm_pos[:i_frm], "xquat": frm_quat[:i_frm]},
     )

@@ -165,6 +165,25 @@ class MetricsConfig(_Model):
     settle_s: NonNegFloat = 0.0
     sample_hz: PosFloat = 1000.0
     disturbance_hz: PosFloat = 1000.0
+    frame_hz: PosFloat = 50.0
+
+
+class Bound(_Model):
+    """Bounds on one metric of metrics.json; either or both may be given."""
+
+    min: Finite | None = None
+    max: Finite | None = None
+
+    @model_validator(mode="after")
+    def _some(self) -> Bound:
+        if self.min is None and self.max is None:
+            raise ValueError("give min, max or both")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ValueError(f"min ({self.min:g}) is above max ({self.max:g})")
+        return self
+
+
+MetricName = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z0-9_]+)*$")]
 
 
 class Scenario(_Model):
@@ -182,6 +201,7 @@ class Scenario(_Model):
     eso: ESOConfig = ESOConfig()
     sensors: SensorConfig = SensorConfig()
     metrics: MetricsConfig = MetricsConfig()
+    expect: dict[MetricName, Bound] = {}
 
     @model_validator(mode="after")
     def _rates(self) -> Scenario:
@@ -190,6 +210,7 @@ class Scenario(_Model):
             "controller.rate_hz": self.controller.rate_hz,
             "metrics.sample_hz": self.metrics.sample_hz,
             "metrics.disturbance_hz": self.metrics.disturbance_hz,
+            "metrics.frame_hz": self.metrics.frame_hz,
         }
         if self.eso.enabled:
             rates["eso.rate_hz"] = self.eso.rate_hz
