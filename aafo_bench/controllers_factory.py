@@ -48,7 +48,7 @@ class Controllers:
     pd: PDController | None
     mpc: MPCController | None
     eso: ExtendedStateObserver | None
-    use_eso_state: bool
+    use_eso_state: bool  # MPC: angle and velocity from the ESO; PD: velocity from the ESO
     horizon_offsets: np.ndarray  # [s], t + offsets are the MPC's prediction instants
 
     @property
@@ -70,6 +70,8 @@ class Controllers:
         """One controller update; returns u [N m] (the actuator applies ``u - u_d``)."""
         perf = time.perf_counter_ns
         if self.pd is not None:
+            if self.eso is not None and self.use_eso_state:
+                velocity = float(self.eso.z[1])
             r, rv = float(ref.angle(t)), float(ref.velocity(t))
             t0 = perf()
             u = self.pd.step(r, rv, angle, velocity)
@@ -106,7 +108,11 @@ def build_controllers(sc: Scenario, nominal: AnkleParams) -> Controllers:
         )
     if c.kind == "pd":
         return Controllers(
-            PDController(c.kp_nm_per_rad, c.kd_nms_per_rad), None, eso, False, np.empty(0)
+            PDController(c.kp_nm_per_rad, c.kd_nms_per_rad),
+            None,
+            eso,
+            c.use_eso_velocity,
+            np.empty(0),
         )
     offsets = np.arange(1, c.horizon_n + 1) * c.prediction_dt
     return Controllers(None, build_mpc(c, nominal), eso, c.use_eso_state, offsets)

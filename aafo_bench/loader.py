@@ -106,7 +106,7 @@ def _format_loc(loc: tuple) -> str:
     for item in loc:
         if isinstance(item, int):
             parts.append(f"[{item}]")
-        elif item in ("pd", "mpc", "gait", "step", "none", "sine") and parts:
+        elif item in ("pd", "mpc", "gait", "step", "none", "sine", "ankle", "stand") and parts:
             continue  # pydantic's tag of the union member, not a key of the file
         else:
             parts.append(("." if parts else "") + str(item))

@@ -55,7 +55,8 @@ def compute_metrics(result: RunResult) -> dict[str, Any]:
     out: dict[str, Any] = {
         "scenario": sc.name,
         "controller": sc.controller_label,
-        "disturbance": sc.disturbance.kind,
+        "disturbance": sc.disturbance_label,
+        "plant": sc.plant.kind,
         "plant_variant": sc.plant.variant,
         "seed": sc.seed,
         "rmse_rad": float(np.sqrt(np.mean(err * err))),
@@ -69,6 +70,17 @@ def compute_metrics(result: RunResult) -> dict[str, Any]:
         "timing_us": {k: timing_stats(v) for k, v in result.timing_ns.items()},
         "aafo_bench_version": __version__,
     }
+    if "motor_current_a" in s:
+        cur = s["motor_current_a"][window]
+        spring = s["spring_light_nm"][window] + s["spring_medium_nm"][window]
+        out.update(
+            mean_abs_current_a=float(np.mean(np.abs(cur))),
+            peak_current_a=float(np.max(np.abs(cur))),
+            peak_spring_torque_nm=float(np.max(np.abs(spring))),
+            max_angle_rad=float(np.max(s["true_angle_rad"][window])),
+            min_angle_rad=float(np.min(s["true_angle_rad"][window])),
+            max_closure_error_m=float(np.max(s["closure_error_m"])),
+        )
     if result.mpc_costs.size:
         c0, c = result.mpc_initial_costs, result.mpc_costs
         out["mpc"] = {

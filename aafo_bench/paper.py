@@ -41,3 +41,24 @@ TIMING_US = {
 # Section 3: settling times of a 0.1 rad step [s].
 PD_SETTLING_S = 0.054
 MPC_SETTLING_S = 0.127
+
+# Table 2: test stand, trajectory over 3.3 s. RMSE [rad] and average current [A].
+DISTURBANCES_TABLE2 = ("none", "light", "medium", "heavy")
+CONTROLLERS_TABLE2 = ("MPC+ESO", "PD+ESO")
+_T2 = {  # disturbance: (rmse MPC+ESO, rmse PD+ESO, current MPC+ESO, current PD+ESO)
+    "none": (89.4e-3, 70.6e-3, 0.484, 0.467),
+    "light": (95.4e-3, 86.9e-3, 0.432, 0.427),
+    "medium": (97.5e-3, 90.0e-3, 0.446, 0.448),
+    "heavy": (106.2e-3, 105.5e-3, 0.528, 0.648),
+}
+TABLE2: dict[tuple[str, str, str], float] = {}
+for _d, (_rm, _rp, _im, _ip) in _T2.items():
+    TABLE2[("rmse_rad", "MPC+ESO", _d)] = _rm
+    TABLE2[("rmse_rad", "PD+ESO", _d)] = _rp
+    TABLE2[("mean_abs_current_a", "MPC+ESO", _d)] = _im
+    TABLE2[("mean_abs_current_a", "PD+ESO", _d)] = _ip
+
+# Section 4: peak spring torques [N m] and the dorsiflexion limit without disturbance [rad].
+PEAK_SPRING_TORQUE_NM = {"light": 16.7, "medium": 27.94, "heavy": 31.54}
+DORSIFLEXION_LIMIT_RAD = 0.174
+MOTOR_DELAY_S = 0.090

@@ -123,3 +123,113 @@ DNSEA = DnSeaGeometry()
 # margin; tests/test_params.py checks the bound. With 15 N m the penalty binds through
 # push-off and MPC+ESO's gait RMSE rises ~16x (docs/parameters.md).
 U_M_MAX_NM = 30.0
+
+
+@dataclass(frozen=True)
+class LinkBStages:
+    """Link b of the DN-SEA: a spring whose stiffness rises in discrete stages with deflection.
+
+    Force ``f(x) = k0 x + sum_i k_i sign(x) max(|x| - d_i, 0)``: stage i engages once the
+    deflection passes ``d_i``. Ref. [15]'s profile is not available. Estimate: soft near
+    zero so small torques are resolved by a measurable deflection (and the link is
+    back-drivable), stiffening so that the largest stand torque (~32 N m at the ankle,
+    ~450 N along link b) deflects it ~3 mm, well inside its travel. Ankle-level stiffness
+    ``k c^2``: 196 N m/rad in stage 0, 1670 N m/rad in the last.
+
+    Attributes:
+        k0: stiffness about zero [N/m].
+        stages: ``(k_i [N/m], d_i [m])`` pairs, d_i increasing.
+        travel: the deflection the DN-SEA command may ask for [m]; 6 mm (1.6 kN).
+    """
+
+    k0: float = 40e3
+    stages: tuple[tuple[float, float], ...] = ((100e3, 1.0e-3), (200e3, 2.5e-3))
+    travel: float = 6.0e-3
+
+
+@dataclass(frozen=True)
+class MotorParams:
+    """The geared DC motor (ref. [15]'s drive is not available; a common AAFO choice).
+
+    A 60 W, 24 V graphite-brush motor (Maxon RE 30 class: Kt 25.9 mN m/A, R 0.611 Ohm,
+    L 0.119 mH, rotor 33.5 g cm^2) behind a 113:1 three-stage planetary gearhead (~5 g cm^2
+    at its input). Through the four-bar, 1 A gives 6-11 N m at the ankle, so the stand's
+    ~30 N m spring peaks need ~3-4 A while the paper's 0.43-0.65 A averages are the light
+    part of a stride. The driver limits the current to ``current_limit``. The rotor's
+    inertia, reflected through 113:1 (0.049 kg m^2 at the crank), is what the motor spends
+    most of its current on in an undisturbed stride.
+
+    Attributes:
+        torque_constant: Kt = Ke [N m / A].
+        resistance: terminal resistance [Ohm].
+        inductance: winding inductance [H].
+        rotor_inertia: rotor plus gearhead input inertia [kg m^2].
+        gear_ratio: motor turns per crank turn [-].
+        supply_voltage: driver's voltage limit [V].
+        current_limit: driver's current limit [A].
+        delay: activation delay from command to gearbox output motion [s] (Fig. 11b).
+        position_kp: motor position PD proportional gain, motor-shaft torque [N m / rad].
+        position_kd: motor position PD derivative gain [N m s / rad].
+        position_rate_hz: the motor position PD's rate (20 kHz on the device) [Hz].
+    """
+
+    torque_constant: float = 0.0259
+    resistance: float = 0.611
+    inductance: float = 0.119e-3
+    rotor_inertia: float = 3.85e-6
+    gear_ratio: float = 113.0
+    supply_voltage: float = 24.0
+    # Calibrated: with 2.8 A (7.4 N m at the crank) the medium and heavy springs' peaks come
+    # out at the paper's 27.94 and 31.54 N m within 10 % (tests/test_stand.py); both
+    # springs stall the motor, which is why the paper's two peaks are so close.
+    current_limit: float = 2.8
+    delay: float = 0.090
+    # 15 Hz position bandwidth at zeta 0.8 on the rotor inertia: kp = J w^2, kd = 2 zeta w J.
+    position_kp: float = 3.85e-6 * (2 * math.pi * 15.0) ** 2
+    position_kd: float = 2 * 0.8 * (2 * math.pi * 15.0) * 3.85e-6
+    position_rate_hz: float = 20000.0
+
+    @property
+    def reflected_inertia(self) -> float:
+        """Rotor inertia seen at the crank, ``J_r N^2`` [kg m^2]."""
+        return self.rotor_inertia * self.gear_ratio**2
+
+
+@dataclass(frozen=True)
+class StandParams:
+    """The test stand of Fig. 9: springs between structure and foot bed, and the encoders.
+
+    Attributes:
+        spring_stiffness: the two unidirectional springs [N/m] (3.0 and 13.9 N/mm, measured
+            in the paper).
+        spring_lever: distance from the ankle axis to the springs' foot-bed anchor [m];
+            calibrated so the light spring's peak torque is the paper's 16.7 N m: the light
+            spring barely slows the foot, which reaches ~-0.43 rad, so 3000 N/m x r^2 x 0.43
+            = 16.7 N m gives r = 0.114 m; 0.12 m (a toe anchor) gives 16.6 N m in the loop.
+        spring_height: anchor height on the structure above the foot bed [m].
+        dorsiflexion_stop: the actuator's dorsiflexion limit [rad] (Fig. 11: 0.174 rad).
+        plantarflexion_stop: the foot bed's plantarflexion stop [rad].
+        motor_encoder_cpr: motor-shaft quadrature counts per revolution [-] (512 lines x 4).
+        ankle_encoder_cpr: ankle quadrature counts per revolution [-] (2500 lines x 4).
+    """
+
+    spring_stiffness: tuple[float, float] = (3.0e3, 13.9e3)
+    spring_lever: float = 0.12
+    spring_height: float = 0.25
+    dorsiflexion_stop: float = 0.174
+    plantarflexion_stop: float = -0.60
+    motor_encoder_cpr: int = 2048
+    ankle_encoder_cpr: int = 10000
+
+
+LINK_B = LinkBStages()
+MOTOR = MotorParams()
+STAND = StandParams()
+
+# The stand's disturbance levels (Section 4): which springs are attached.
+SPRING_SETS: dict[str, tuple[int, ...]] = {
+    "none": (),
+    "light": (0,),
+    "medium": (1,),
+    "heavy": (0, 1),
+}

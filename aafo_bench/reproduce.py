@@ -5,7 +5,15 @@ from __future__ import annotations
 import math
 
 from aafo_bench.loader import InputError
-from aafo_bench.paper import CONTROLLERS_TABLE1, DISTURBANCES_TABLE1, TABLE1_RMSE_RAD, TIMING_US
+from aafo_bench.paper import (
+    CONTROLLERS_TABLE1,
+    CONTROLLERS_TABLE2,
+    DISTURBANCES_TABLE1,
+    DISTURBANCES_TABLE2,
+    TABLE1_RMSE_RAD,
+    TABLE2,
+    TIMING_US,
+)
 from aafo_bench.scenario import Scenario
 
 TABLES = {
@@ -14,6 +22,12 @@ TABLES = {
         "controllers": CONTROLLERS_TABLE1,
         "disturbances": DISTURBANCES_TABLE1,
         "metrics": ("rmse_rad",),
+    },
+    "table2": {
+        "paper": TABLE2,
+        "controllers": CONTROLLERS_TABLE2,
+        "disturbances": DISTURBANCES_TABLE2,
+        "metrics": ("rmse_rad", "mean_abs_current_a"),
     },
 }
 
@@ -25,7 +39,7 @@ def check_grid(table: str, scenarios: list[Scenario]) -> None:
     have: dict[tuple[str, str], str] = {}
     problems = []
     for sc in scenarios:
-        cell = (sc.controller_label, sc.disturbance.kind)
+        cell = (sc.controller_label, sc.disturbance_label)
         if cell not in want:
             problems.append(f"scenario {sc.name}: {cell[0]} / {cell[1]} is not a cell of {table}")
         elif cell in have:
@@ -91,7 +105,7 @@ def format_table(table: str, table_rows: list[dict], t_rows: list[dict]) -> str:
         f"{'ratio':>7}",
     ]
     for r in table_rows:
-        scale = 1e3 if r["metric"].endswith("_rad") else 1.0
+        scale = 1e3  # 1e-3 rad for rmse_rad, mA for mean_abs_current_a
         lines.append(
             f"{r['controller']:<14} {r['disturbance']:<11} {r['metric']:<10} "
             f"{r['ours'] * scale:9.3f} {r['paper'] * scale:9.3f} {r['ratio']:7.2f}"

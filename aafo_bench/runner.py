@@ -1,6 +1,9 @@
-"""The scheduled, multi-rate co-simulation loop for the 1-DOF plant (Table 1).
+"""The scheduled, multi-rate co-simulation loop, for the 1-DOF ankle and the test stand.
 
 Every rate is a whole number of physics steps (checked when the scenario is validated).
+The plant sits behind a small interface (``AnkleSim`` here, ``StandSim`` for the stand):
+``reset``, ``measure``, ``apply`` the actuator torque, ``disturb``, ``sample`` its own
+signals, and ``step`` k physics steps.
 Between two events the loop calls ``mj_step(m, d, nstep=k)``, so Python runs only at
 controller, observer, disturbance and sample ticks, never per physics step.
 
@@ -22,11 +25,7 @@ from aafo_bench.controllers_factory import Controllers, build_controllers
 from aafo_bench.disturbances import make_disturbance
 from aafo_bench.gait import GaitReference
 from aafo_bench.params import AnkleParams, true_ankle
-from aafo_bench.plant import (
-    ACT_DISTURBANCE,
-    ACT_TORQUE,
-    ankle_model,
-)
+from aafo_bench.plant import ACT_DISTURBANCE, ACT_TORQUE, JOINT, ankle_model
 from aafo_bench.reference import make_reference
 from aafo_bench.scenario import Scenario
 
@@ -39,9 +38,9 @@ SIGNALS = (
     "u_d",
     "tau_a",
     "tau_dist",
-    "mpc_cost",
-    "mpc_iterations",
 )
+MPC_SIGNALS = ("mpc_cost", "mpc_iterations")
+ESO_SIGNALS = ("eso_z1", "eso_z2", "eso_z3")
 
 
 @dataclass
@@ -50,7 +49,8 @@ class RunResult:
 
     Attributes:
         scenario: the scenario that ran.
-        samples: signal name -> array at ``metrics.sample_hz`` (see ``SIGNALS``).
+        samples: signal name -> array at ``metrics.sample_hz``: ``SIGNALS``, then
+            ``MPC_SIGNALS`` and ``ESO_SIGNALS`` when those run, then the plant's own.
         timing_ns: controller part ("mpc", "eso", "pd") -> per-call wall times [ns].
         wall_time_s: wall time of the loop [s].
         mpc_initial_costs / mpc_costs: per solve, for the solver's own checks.
@@ -86,8 +86,18 @@ def gait_of(sc: Scenario) -> GaitReference:
     )
 
 
+def make_plant(sc: Scenario, nominal: AnkleParams, gait: GaitReference, ref):
+    """The simulated plant a scenario names: the 1-DOF ankle or the test stand."""
+    true = true_ankle(sc.plant.variant, nominal)
+    if sc.plant.kind == "stand":
+        from aafo_bench.stand_sim import StandSim
+
+        return StandSim(sc, true, ref)
+    return AnkleSim(sc, true, make_disturbance(sc.disturbance, gait))
+
+
 def run(sc: Scenario, progress=None) -> RunResult:
-    """Run one scenario on the 1-DOF MuJoCo plant.
+    """Run one scenario.
 
     Args:
         sc: a validated scenario.
@@ -97,11 +107,10 @@ def run(sc: Scenario, progress=None) -> RunResult:
         The sampled signals and per-call controller timings.
     """
     nominal = nominal_params(sc)
-    model = ankle_model(true_ankle(sc.plant.variant, nominal), sc.plant.timestep_s)
-    data = mujoco.MjData(model)
     gait = gait_of(sc)
     ref = make_reference(sc.reference, gait)
-    dist = make_disturbance(sc.disturbance, gait)
+    plant = make_plant(sc, nominal, gait, ref)
+    model, data = plant.model, plant.data
     ctl: Controllers = build_controllers(sc, nominal)
     rng = np.random.default_rng(sc.seed)
     noise = sc.sensors.angle_noise_rad
@@ -115,20 +124,19 @@ def run(sc: Scenario, progress=None) -> RunResult:
     p_frm = sc.ticks(sc.metrics.frame_hz)
     periods = [p for p in (p_ctl, p_eso, p_dist, p_smp, p_frm) if p > 0]
 
-    # Named views, cached out of the loop.
-    ctrl_torque = data.actuator(ACT_TORQUE).ctrl
-    ctrl_dist = data.actuator(ACT_DISTURBANCE).ctrl
-    qpos = data.joint("ankle").qpos
-    qvel = data.joint("ankle").qvel
-
     th0 = float(ref.angle(0.0))
     om0 = float(ref.velocity(0.0))
-    qpos[0], qvel[0] = th0, om0
-    mujoco.mj_forward(model, data)
+    plant.reset(th0, om0)
     ctl.reset(th0, om0)
 
     n_smp = n_total // p_smp + 1
-    rec = {k: np.zeros(n_smp) for k in SIGNALS}
+    keys = (
+        SIGNALS
+        + (MPC_SIGNALS if ctl.mpc is not None else ())
+        + (ESO_SIGNALS if ctl.eso is not None else ())
+        + plant.signals
+    )
+    rec = {k: np.zeros(n_smp) for k in keys}
     timing: dict[str, list[int]] = {k: [] for k in ctl.parts}
     mpc_c0: list[float] = []
     mpc_c: list[float] = []
@@ -143,31 +151,33 @@ def run(sc: Scenario, progress=None) -> RunResult:
     i_smp = 0
     next_progress = 0.0
     perf = time.perf_counter_ns
+    measure, apply, disturb, step = plant.measure, plant.apply, plant.disturb, plant.step
     wall0 = time.perf_counter()
     tick = 0
     while True:
         t = tick * dt
-        angle = float(qpos[0])
+        angle, velocity = measure(t)
         if noise > 0.0:
             angle += noise * float(rng.standard_normal())
-        velocity = float(qvel[0])
         if p_eso and tick % p_eso == 0 and tick > 0:
             t0 = perf()
             u_d = ctl.eso.update(angle, tau_sum / p_eso)
             timing["eso"].append(perf() - t0)
             tau_sum = 0.0
+        new_torque = False
         if tick % p_ctl == 0:
             u = ctl.step(t, angle, velocity, ref, timing)
             if ctl.mpc is not None:
                 mpc_c0.append(ctl.mpc.last.initial_cost)
                 mpc_c.append(ctl.mpc.last.cost)
-            tau_a = u - u_d
-            ctrl_torque[0] = tau_a
+            new_torque = True
         elif p_eso and tick % p_eso == 0:
+            new_torque = True
+        if new_torque:
             tau_a = u - u_d
-            ctrl_torque[0] = tau_a
+            apply(tau_a, angle, t)
         if tick % p_dist == 0:
-            ctrl_dist[0] = dist(t)
+            disturb(t)
         if tick % p_smp == 0:
             r = rec
             r["t"][i_smp] = t
@@ -177,10 +187,13 @@ def run(sc: Scenario, progress=None) -> RunResult:
             r["u"][i_smp] = u
             r["u_d"][i_smp] = u_d
             r["tau_a"][i_smp] = tau_a
-            r["tau_dist"][i_smp] = ctrl_dist[0]
+            r["tau_dist"][i_smp] = plant.disturbance_torque()
+            if ctl.eso is not None:
+                r["eso_z1"][i_smp], r["eso_z2"][i_smp], r["eso_z3"][i_smp] = ctl.eso.z
             if ctl.mpc is not None and ctl.mpc.last is not None:
                 r["mpc_cost"][i_smp] = ctl.mpc.last.cost
                 r["mpc_iterations"][i_smp] = ctl.mpc.last.iterations
+            plant.sample(r, i_smp)
             i_smp += 1
             if progress is not None and t >= next_progress:
                 progress(t / sc.duration_s)
@@ -195,7 +208,7 @@ def run(sc: Scenario, progress=None) -> RunResult:
             break
         k = min(p - tick % p for p in periods)
         k = min(k, n_total - tick)
-        mujoco.mj_step(model, data, nstep=k)
+        step(k)
         tau_sum += tau_a * k
         tick += k
     wall = time.perf_counter() - wall0
@@ -210,3 +223,44 @@ def run(sc: Scenario, progress=None) -> RunResult:
         model=model,
         frames={"t": frm_t[:i_frm], "xpos": frm_pos[:i_frm], "xquat": frm_quat[:i_frm]},
     )
+
+
+class AnkleSim:
+    """The 1-DOF ankle of eq. 1 behind the loop's plant interface.
+
+    Ideal sensors: the joint's angle and velocity at the tick (D10). The actuator torque and
+    the disturbance enter through the model's two named motors.
+    """
+
+    signals: tuple[str, ...] = ()
+
+    def __init__(self, sc: Scenario, true: AnkleParams, disturbance) -> None:
+        self.model = ankle_model(true, sc.plant.timestep_s)
+        self.data = mujoco.MjData(self.model)
+        self._dist = disturbance
+        self._ctrl_torque = self.data.actuator(ACT_TORQUE).ctrl
+        self._ctrl_dist = self.data.actuator(ACT_DISTURBANCE).ctrl
+        self._qpos = self.data.joint(JOINT).qpos
+        self._qvel = self.data.joint(JOINT).qvel
+
+    def reset(self, angle: float, velocity: float) -> None:
+        self._qpos[0], self._qvel[0] = angle, velocity
+        mujoco.mj_forward(self.model, self.data)
+
+    def measure(self, t: float) -> tuple[float, float]:
+        return float(self._qpos[0]), float(self._qvel[0])
+
+    def apply(self, tau_a: float, angle: float, t: float) -> None:
+        self._ctrl_torque[0] = tau_a
+
+    def disturb(self, t: float) -> None:
+        self._ctrl_dist[0] = self._dist(t)
+
+    def disturbance_torque(self) -> float:
+        return float(self._ctrl_dist[0])
+
+    def sample(self, rec: dict, i: int) -> None:
+        """No signals beyond the common ones."""
+
+    def step(self, k: int) -> None:
+        mujoco.mj_step(self.model, self.data, nstep=k)

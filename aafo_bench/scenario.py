@@ -9,9 +9,17 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    model_validator,
+)
 
-from aafo_bench.params import NOMINAL_ANKLE, U_M_MAX_NM
+from aafo_bench.params import MOTOR, NOMINAL_ANKLE, U_M_MAX_NM
 
 
 def _no_bool(value):
@@ -32,14 +40,42 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
 
 
-class PlantConfig(_Model):
-    """The simulated ankle (eq. 1). The controllers always use the nominal J, B, K."""
+class AnklePlantConfig(_Model):
+    """The 1-DOF ankle of eq. 1 (Table 1). The controllers always use the nominal J, B, K."""
 
+    kind: Literal["ankle"] = "ankle"
     variant: Literal["nominal", "pme1", "pme2"] = "nominal"
     timestep_s: PosFloat = 1e-4
     inertia_kg_m2: PosFloat = NOMINAL_ANKLE.inertia
     damping_nms_per_rad: NonNegFloat = NOMINAL_ANKLE.damping
     stiffness_nm_per_rad: NonNegFloat = NOMINAL_ANKLE.stiffness
+
+
+class StandPlantConfig(AnklePlantConfig):
+    """The test stand (Table 2): foot bed, DN-SEA four-bar, geared motor, stand springs.
+
+    The motor's position PD runs once per physics step: the default 50 us is its 20 kHz.
+    """
+
+    kind: Literal["stand"] = "stand"
+    timestep_s: PosFloat = 5e-5
+    springs: Literal["none", "light", "medium", "heavy"] = "none"
+    motor_delay_s: NonNegFloat = MOTOR.delay
+    current_limit_a: PosFloat = MOTOR.current_limit
+    sea_kinematics_angle: Literal["reference", "measured"] = "reference"
+    quantize_encoders: bool = True
+
+
+def _plant_kind(value) -> str:
+    if isinstance(value, dict):
+        return value.get("kind", "ankle")
+    return getattr(value, "kind", "ankle")
+
+
+PlantConfig = Annotated[
+    Annotated[AnklePlantConfig, Tag("ankle")] | Annotated[StandPlantConfig, Tag("stand")],
+    Discriminator(_plant_kind),
+]
 
 
 class GaitConfig(_Model):
@@ -112,6 +148,7 @@ class PDConfig(_Model):
     rate_hz: PosFloat = 1000.0
     kp_nm_per_rad: NonNegFloat = 200.0
     kd_nms_per_rad: NonNegFloat = 4.0
+    use_eso_velocity: bool = False
 
 
 class MPCConfig(_Model):
@@ -193,7 +230,7 @@ class Scenario(_Model):
     description: str = ""
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     duration_s: PosFloat
-    plant: PlantConfig = PlantConfig()
+    plant: PlantConfig = AnklePlantConfig()
     gait: GaitConfig = GaitConfig()
     reference: ReferenceConfig = GaitReferenceConfig()
     disturbance: DisturbanceConfig = NoDisturbance()
@@ -221,6 +258,11 @@ class Scenario(_Model):
                     f"{key} = {hz:g} Hz is not a whole number of physics steps "
                     f"(plant.timestep_s = {dt:g} s gives {ticks:g} steps)"
                 )
+        if self.plant.kind == "stand" and self.disturbance.kind != "none":
+            raise ValueError(
+                f"disturbance.kind = {self.disturbance.kind!r}: the stand is disturbed by its "
+                "springs (plant.springs), so disturbance.kind must be 'none'"
+            )
         if self.metrics.settle_s >= self.duration_s:
             raise ValueError(
                 f"metrics.settle_s = {self.metrics.settle_s:g} must be below "
@@ -231,6 +273,11 @@ class Scenario(_Model):
     def ticks(self, hz: float) -> int:
         """Physics steps per period of a rate [-] (validated to be whole)."""
         return round(1.0 / (hz * self.plant.timestep_s))
+
+    @property
+    def disturbance_label(self) -> str:
+        """The disturbance column of the paper's tables: the springs on the stand."""
+        return self.plant.springs if self.plant.kind == "stand" else self.disturbance.kind
 
     @property
     def controller_label(self) -> str:

@@ -56,8 +56,12 @@ class FourBarTorqueMap:
         self.branch = 1.0 if branch >= 0 else -1.0
         self.theta_limits = (float(theta_limits[0]), float(theta_limits[1]))
 
-    def solve(self, theta):
-        """Close the loop for ankle angle(s) theta [rad].
+    def solve(self, theta, coupler=None):
+        """Close the loop for ankle angle(s) theta [rad], optionally with another coupler length.
+
+        Args:
+            theta: ankle angle(s) [rad].
+            coupler: coupler length(s) [m]; the unloaded b when None.
 
         Returns:
             ``(phi, theta_b, crank_tip, rocker_tip)``: crank angle [rad], coupler angle
@@ -71,10 +75,11 @@ class FourBarTorqueMap:
         dist = np.hypot(dvec[..., 0], dvec[..., 1])
         ex = dvec / dist[..., None]
         ey = np.stack([-ex[..., 1], ex[..., 0]], axis=-1)
-        along = (self.a**2 - self.b**2 + dist**2) / (2.0 * dist)
-        h2 = self.a**2 - along**2
-        if np.any(h2 < 0.0):
-            raise ValueError("four-bar cannot close at the requested ankle angle")
+        b = self.b if coupler is None else np.asarray(coupler, dtype=float)
+        along = (self.a**2 - b**2 + dist**2) / (2.0 * dist)
+        # Where the loop cannot close, the toggle pose (crank along the line to the rocker
+        # tip) is the nearest one; callers clamp angles to ``theta_limits`` before that.
+        h2 = np.maximum(self.a**2 - along**2, 0.0)
         p = pivot + along[..., None] * ex + self.branch * np.sqrt(h2)[..., None] * ey
         crank_vec = p - pivot
         phi = np.arctan2(crank_vec[..., 1], crank_vec[..., 0])
@@ -119,6 +124,20 @@ class FourBarTorqueMap:
         """Eq. 7: gearbox-output torque u_m [N m] for ankle torque u_a [N m] at theta [rad]."""
         return np.asarray(u_a) * self.ratio(theta)
 
-    def crank_angle(self, theta):
-        """Crank angle phi [rad] that holds the ankle at theta [rad] with a rigid coupler."""
-        return self.solve(theta)[0]
+    def crank_angle(self, theta, coupler=None):
+        """Crank angle phi [rad] that closes the loop at ankle angle theta [rad].
+
+        Args:
+            theta: ankle angle(s) [rad].
+            coupler: coupler length(s) [m]; the unloaded b when None.
+        """
+        return self.solve(theta, coupler)[0]
+
+    def coupler_tension(self, u_a, theta):
+        """Tension in the coupler [N] that delivers ankle torque u_a [N m] at theta [rad].
+
+        From the rocker's statics, ``u_a = -F c sin(th_b - psi)``.
+        """
+        _, theta_b, _, _ = self.solve(theta)
+        psi = self.psi0 + np.asarray(theta, dtype=float)
+        return -np.asarray(u_a) / (self.c * np.sin(theta_b - psi))

@@ -1,0 +1,144 @@
+"""The test stand behind the loop's plant interface (see ``aafo_bench.runner``).
+
+The controllers' ankle torque goes the device's way: the DN-SEA command turns it into a
+motor position setpoint (``controllers.dnsea``), MuJoCo's dcmotor delays that setpoint by
+the activation delay and tracks it with its on-board position PD every physics step, and
+the crank drives the foot bed through link b's staged spring and the four-bar closed by
+an equality constraint. The controllers see quantised encoder angles.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+
+from aafo_bench.params import DNSEA, LINK_B, MOTOR, STAND, AnkleParams
+from aafo_bench.scenario import Scenario
+from aafo_bench.stand import (
+    ANKLE,
+    CRANK,
+    LINK_B_SPRING,
+    MOTOR_ACT,
+    closure_error,
+    spring_torques,
+    stand_spec,
+)
+from controllers.dnsea import DnSeaPositionCommand, StagedSpring
+
+
+class StandSim:
+    """The stand, its encoders and its DN-SEA torque path.
+
+    Args:
+        sc: the scenario (its ``plant`` is a ``StandPlantConfig``).
+        true: the foot bed's true J, B, K.
+        reference: the desired trajectory (``reference.angle(t)``), for the DN-SEA command's
+            kinematics when ``plant.sea_kinematics_angle`` is "reference".
+    """
+
+    signals = (
+        "true_angle_rad",
+        "motor_command_rad",
+        "motor_angle_rad",
+        "motor_current_a",
+        "motor_torque_nm",
+        "spring_light_nm",
+        "spring_medium_nm",
+        "link_b_deflection_m",
+        "closure_error_m",
+    )
+
+    def __init__(self, sc: Scenario, true: AnkleParams, reference) -> None:
+        p = sc.plant
+        self._ref = reference if p.sea_kinematics_angle == "reference" else None
+        motor = replace(MOTOR, delay=p.motor_delay_s, current_limit=p.current_limit_a)
+        self.model = stand_spec(true, p.timestep_s, p.springs, motor=motor).compile()
+        self.data = mujoco.MjData(self.model)
+        self.command = DnSeaPositionCommand(
+            DNSEA.torque_map(),
+            StagedSpring(LINK_B.k0, LINK_B.stages),
+            MOTOR.gear_ratio,
+            LINK_B.travel,
+        )
+        self.quantize = p.quantize_encoders
+        self.ankle_res = 2 * math.pi / STAND.ankle_encoder_cpr
+        self.motor_res = 2 * math.pi / STAND.motor_encoder_cpr
+        m, d = self.model, self.data
+        self._act = m.actuator(MOTOR_ACT).id
+        self._act_adr = int(m.actuator_actadr[self._act])
+        self._qpos = d.joint(ANKLE).qpos
+        self._qvel = d.joint(ANKLE).qvel
+        self._ctrl = d.actuator(MOTOR_ACT).ctrl
+        self._kt = MOTOR.torque_constant
+        self._vel_window = 1e-3  # [s] backward difference of the ankle encoder
+        self._prev = (0.0, -1.0)
+        self._vel = 0.0
+        self._spring = np.zeros(2)
+
+    def _encoder(self, angle: float, res: float) -> float:
+        return round(angle / res) * res if self.quantize else angle
+
+    def reset(self, angle: float, velocity: float) -> None:
+        """Assemble the loop at the given ankle angle with link b unloaded and at rest."""
+        m, d = self.model, self.data
+        fourbar = self.command.map
+        phi, theta_b, _, _ = fourbar.solve(angle)
+        phi0, theta_b0, _, _ = fourbar.solve(0.0)
+        d.joint(ANKLE).qpos[0] = angle
+        d.joint(CRANK).qpos[0] = float(phi - phi0)
+        d.joint("link_b_pivot").qpos[0] = float((theta_b - phi) - (theta_b0 - phi0))
+        d.joint(LINK_B_SPRING).qpos[0] = 0.0
+        mujoco.mj_forward(m, d)
+        setpoint = self.command.step(0.0, self._encoder(angle, self.ankle_res))
+        self._ctrl[0] = setpoint
+        nsample = int(m.actuator_history[self._act][0])
+        if nsample > 0:  # the delay line starts full of the initial setpoint, not of zeros
+            mujoco.mj_initCtrlHistory(m, d, self._act, None, np.full((nsample, 1), setpoint))
+        self._prev = (self._encoder(angle, self.ankle_res), 0.0)
+        self._vel = 0.0
+
+    def measure(self, t: float) -> tuple[float, float]:
+        """Ankle encoder angle [rad] and its backward difference over >= 1 ms [rad/s]."""
+        angle = self._encoder(float(self._qpos[0]), self.ankle_res)
+        a0, t0 = self._prev
+        if t - t0 >= self._vel_window - 1e-12:
+            self._vel = (angle - a0) / (t - t0)
+            self._prev = (angle, t)
+        return angle, self._vel
+
+    def apply(self, tau_a: float, angle: float, t: float) -> None:
+        """Turn the ankle torque into the motor's position setpoint (delayed by MuJoCo).
+
+        The four-bar's pose for the command is taken at the reference angle (feedforward)
+        or at the measured one (see docs/decisions.md, D13).
+        """
+        theta = float(self._ref.angle(t)) if self._ref is not None else angle
+        self._ctrl[0] = self.command.step(tau_a, theta)
+
+    def disturb(self, t: float) -> None:
+        """The stand's disturbance is its springs, which MuJoCo applies itself."""
+
+    def disturbance_torque(self) -> float:
+        """Total spring torque on the foot bed [N m] (the true disturbance)."""
+        self._spring = spring_torques(self.model, self.data)
+        return float(self._spring.sum())
+
+    def sample(self, rec: dict, i: int) -> None:
+        m, d = self.model, self.data
+        rec["true_angle_rad"][i] = self._qpos[0]
+        rec["motor_command_rad"][i] = self._ctrl[0]
+        rec["motor_angle_rad"][i] = self._encoder(float(d.actuator_length[self._act]),
+                                                  self.motor_res)  # fmt: skip
+        # The driver limits the current: the delivered current is the (saturated) motor
+        # torque over Kt; the unsaturated state d.act would exceed the limit.
+        rec["motor_current_a"][i] = d.actuator_force[self._act] / self._kt
+        rec["motor_torque_nm"][i] = d.actuator_force[self._act]
+        rec["spring_light_nm"][i], rec["spring_medium_nm"][i] = self._spring
+        rec["link_b_deflection_m"][i] = d.joint(LINK_B_SPRING).qpos[0]
+        rec["closure_error_m"][i] = closure_error(m, d)
+
+    def step(self, k: int) -> None:
+        mujoco.mj_step(self.model, self.data, nstep=k)

@@ -1,0 +1,31 @@
+# Table 2 of DeBoer et al. (2023): PD+ESO on the test stand, medium springs.
+# `aafo-bench reproduce table2` compares with the paper (aafo_bench/paper.py).
+name: t2_pd_eso_medium
+seed: 0
+duration_s: 6.6              # two strides of 3.3 s
+plant:
+  kind: stand
+  springs: medium            # 13.9 N/mm
+  timestep_s: 0.00005        # 20 kHz: the motor position PD runs every step
+  motor_delay_s: 0.09        # Fig. 11b
+gait:
+  period_s: 3.3              # the trajectory slowed to 3.3 s on the stand
+  angle_range_rad: 0.57
+  peak_moment_nm_per_kg: 1.35
+reference:
+  kind: gait
+disturbance:
+  kind: none                 # the springs are the disturbance
+controller:
+  kind: pd
+  rate_hz: 1000.0
+  kp_nm_per_rad: 200.0
+  kd_nms_per_rad: 4.0
+  use_eso_velocity: true  # the 1 kHz difference of a 10000-count encoder is 0.63 rad/s quanta
+eso:
+  enabled: true
+  rate_hz: 200.0             # the device's rate; Han's fal is unstable there (docs/decisions.md D2)
+  alphas: [1.0, 1.0, 1.0]
+  omega0_rad_s: 100.0
+metrics:
+  settle_s: 3.3              # RMSE and currents over the second stride
