@@ -179,10 +179,10 @@ class MotorParams:
     rotor_inertia: float = 3.85e-6
     gear_ratio: float = 113.0
     supply_voltage: float = 24.0
-    # Calibrated: with 2.8 A (7.4 N m at the crank) the medium and heavy springs' peaks come
+    # Calibrated: with 2.9 A (8.5 N m at the crank) the medium and heavy springs' peaks come
     # out at the paper's 27.94 and 31.54 N m within 10 % (tests/test_stand.py); both
     # springs stall the motor, which is why the paper's two peaks are so close.
-    current_limit: float = 2.8
+    current_limit: float = 2.9
     delay: float = 0.090
     # 15 Hz position bandwidth at zeta 0.8 on the rotor inertia: kp = J w^2, kd = 2 zeta w J.
     position_kp: float = 3.85e-6 * (2 * math.pi * 15.0) ** 2

@@ -100,7 +100,7 @@ def timing_rows(results: list[dict]) -> list[dict]:
 def format_table(table: str, table_rows: list[dict], t_rows: list[dict]) -> str:
     """The comparison as fixed-width text."""
     lines = [
-        f"{table}: ours beside the paper's (values in 1e-3 rad for rmse_rad)",
+        f"{table}: ours beside the paper's (1e-3 rad for rmse_rad, mA for currents)",
         f"{'controller':<14} {'disturbance':<11} {'metric':<10} {'ours':>9} {'paper':>9} "
         f"{'ratio':>7}",
     ]

@@ -1,0 +1,96 @@
+"""Table 2 and the stand's calibration targets, from the shipped table2 scenarios.
+
+The eight stand runs (6.6 s each at 20 kHz) run once per session on every core. Claims of
+the paper that the model does not reproduce are strict xfails with the reason; the
+numbers are in docs/table2.md.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from aafo_bench.execute import run_many
+from aafo_bench.loader import load_all
+from aafo_bench.paper import DORSIFLEXION_LIMIT_RAD, PEAK_SPRING_TORQUE_NM, TABLE2
+from aafo_bench.reproduce import check_grid
+from tests.conftest import SCENARIOS
+
+
+@pytest.fixture(scope="module")
+def table() -> dict[tuple[str, str], dict]:
+    scenarios = load_all([SCENARIOS / "table2"])
+    check_grid("table2", scenarios)
+    return {(m["controller"], m["disturbance"]): m for _, m in run_many(scenarios, None)}
+
+
+CONTROLLERS = ("MPC+ESO", "PD+ESO")
+
+
+@pytest.mark.parametrize("ctl", CONTROLLERS)
+@pytest.mark.parametrize("springs", ["light", "medium", "heavy"])
+def test_peak_spring_torque_within_10_percent(table, ctl, springs):
+    got = table[(ctl, springs)]["peak_spring_torque_nm"]
+    assert got == pytest.approx(PEAK_SPRING_TORQUE_NM[springs], rel=0.10)
+
+
+@pytest.mark.parametrize("ctl", CONTROLLERS)
+def test_dorsiflexion_is_limited_to_about_0p174_rad_undisturbed(table, ctl):
+    got = table[(ctl, "none")]["max_angle_rad"]
+    assert got <= DORSIFLEXION_LIMIT_RAD + 1e-3  # the stop holds
+    assert got == pytest.approx(DORSIFLEXION_LIMIT_RAD, rel=0.10)
+
+
+def test_loop_closure_error_stays_below_0p1_mm(table):
+    for cell, m in table.items():
+        assert m["max_closure_error_m"] < 1e-4, cell
+
+
+def test_tracking_errors_are_of_the_order_of_table2(table):
+    for (ctl, d), m in table.items():
+        ratio = m["rmse_rad"] / TABLE2[("rmse_rad", ctl, d)]
+        assert 0.5 < ratio < 2.0, (ctl, d, ratio)
+
+
+@pytest.mark.parametrize(
+    "springs",
+    [
+        "none",
+        "light",
+        pytest.param(
+            "medium",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="MPC+ESO tracks "
+                "better once the motor stalls on the springs (docs/table2.md)",
+            ),
+        ),
+        pytest.param(
+            "heavy",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="MPC+ESO tracks "
+                "better once the motor stalls on the springs (docs/table2.md)",
+            ),
+        ),
+    ],
+)
+def test_pd_eso_tracks_slightly_better_than_mpc_eso(table, springs):
+    pd, mpc = table[("PD+ESO", springs)]["rmse_rad"], table[("MPC+ESO", springs)]["rmse_rad"]
+    assert pd < mpc < 1.5 * pd
+
+
+def test_mpc_eso_draws_no_more_current_than_pd_eso_under_heavy_springs(table):
+    """Holds, but by ~2 %, not the paper's 18.5 %: both stall the motor (docs/table2.md)."""
+    mpc = table[("MPC+ESO", "heavy")]["mean_abs_current_a"]
+    pd = table[("PD+ESO", "heavy")]["mean_abs_current_a"]
+    assert mpc < pd
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the motor stalls against medium/heavy springs for "
+    "~half a stride at the current limit; averages are 2.8-3.9x the paper's",
+)
+def test_average_currents_in_the_papers_range(table):
+    for (ctl, d), m in table.items():
+        assert 0.8 * 0.427 <= m["mean_abs_current_a"] <= 1.25 * 0.648, (ctl, d)
