@@ -18,11 +18,18 @@ from controllers import (
     PaperSolver,
     PDController,
 )
+from controllers.mpc import CompiledMPCController
+from controllers.mpc_exact import ExactSolver
 from controllers.mpc_problem import ramp_weights
 
 
 def build_mpc(cfg: MPCConfig, nominal: AnkleParams) -> MPCController:
-    """The paper's MPC with the scenario's settings and the nominal model."""
+    """The paper's MPC with the scenario's settings and the nominal model.
+
+    ``backend: numba`` runs the same arithmetic in compiled kernels (bit-identical to the
+    Python reference, tests/test_mpc_kernel.py); ``solver: exact`` swaps in the
+    Gauss-Newton solver that converges to the optimum of the same cost.
+    """
     plant = LinearAnklePlant(nominal.inertia, nominal.damping, nominal.stiffness, cfg.prediction_dt)
     torque_map = DNSEA.torque_map()
     problem = MPCProblem(
@@ -37,7 +44,11 @@ def build_mpc(cfg: MPCConfig, nominal: AnkleParams) -> MPCController:
         penalty_power=cfg.penalty_power,
         ratio_scalar=torque_map.ratio_scalar,
     )
+    if cfg.solver == "exact":
+        return MPCController(problem, ExactSolver(), alpha=cfg.alpha, hold_last=cfg.hold_last)
     solver = PaperSolver(cfg.iterations, cfg.newton_iterations, cfg.eta, cfg.gn_lambda)
+    if cfg.backend == "numba":
+        return CompiledMPCController(problem, solver, torque_map, cfg.alpha, cfg.hold_last)
     return MPCController(problem, solver, alpha=cfg.alpha, hold_last=cfg.hold_last)
 
 

@@ -172,6 +172,8 @@ class MPCConfig(_Model):
     penalty_power: Literal[1, 2] = 1
     u_m_max_nm: PosFloat = U_M_MAX_NM
     use_eso_state: bool = True
+    solver: Literal["paper", "exact"] = "paper"
+    backend: Literal["numba", "python"] = "numba"
 
     @property
     def prediction_dt(self) -> float:

@@ -65,3 +65,51 @@ class MPCController:
         )
         self.last = self.solver.solve(self.problem, stage, u0)
         return float(self.last.u[0])
+
+
+class CompiledMPCController(MPCController):
+    """The same MPC with the initial horizon and the paper's solver in compiled kernels.
+
+    ``controllers.mpc_kernel`` repeats the reference arithmetic operation for operation; the
+    result object is the same. Needs numba (the kernels are compiled once and cached).
+
+    Args:
+        problem: the cost and prediction model.
+        solver: a ``PaperSolver`` whose settings the kernel uses.
+        torque_map: the ``FourBarTorqueMap`` behind ``problem.ratio``.
+        alpha: saturation gain of eq. 10 [-].
+        hold_last: initial-horizon option.
+    """
+
+    def __init__(self, problem, solver, torque_map, alpha=0.65, hold_last=True) -> None:
+        super().__init__(problem, solver, alpha, hold_last)
+        from controllers import mpc_kernel
+
+        self._k = mpc_kernel
+        self._p = mpc_kernel.pack_params(problem, torque_map)
+        self._q, self._r, self._s = problem.q, problem.r, problem.s
+        sv = self.solver
+        self._settings = (sv.iterations, sv.newton_iterations, sv.eta, sv.lam, sv.gamma0)
+
+    def step(self, angle: float, velocity: float, ref: np.ndarray, u_d: float = 0.0) -> float:
+        """One MPC update (see ``MPCController.step``)."""
+        import time
+
+        t0 = time.perf_counter()
+        k, p = self._k, self._p
+        ref = np.ascontiguousarray(ref, dtype=np.float64)
+        u0 = k.initial_horizon(angle, velocity, ref, self.problem.m, self.alpha,
+                               self.hold_last, p)  # fmt: skip
+        u, c, c0, it, ev, stalled = k.solve_paper(
+            u0, angle, velocity, ref, u_d, self._q, self._r, self._s, p, *self._settings
+        )
+        self.last = SolveResult(
+            u=u,
+            cost=c,
+            initial_cost=c0,
+            iterations=it,
+            evaluations=ev,
+            status="stalled" if stalled else "max_iterations",
+            solve_time_s=time.perf_counter() - t0,
+        )
+        return float(u[0])
