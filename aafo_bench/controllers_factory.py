@@ -77,13 +77,27 @@ class Controllers:
         if self.eso is not None:
             self.eso.reset(angle, velocity, 0.0)
 
-    def step(self, t: float, angle: float, velocity: float, ref: Reference, timing) -> float:
-        """One controller update; returns u [N m] (the actuator applies ``u - u_d``)."""
+    def prepare(self, ref: Reference, times: np.ndarray) -> None:
+        """Evaluate the reference at every controller tick before the run (vectorised).
+
+        Args:
+            ref: the desired trajectory.
+            times: the controller's tick times [s]; ``step(k, ...)`` is tick k.
+        """
+        if self.pd is not None:
+            self._ref = np.asarray(ref.angle(times), dtype=float).tolist()
+            self._ref_vel = np.asarray(ref.velocity(times), dtype=float).tolist()
+        else:
+            grid = times[:, None] + self.horizon_offsets[None, :]
+            self._horizon = np.ascontiguousarray(ref.angle(grid), dtype=float)
+
+    def step(self, k: int, angle: float, velocity: float, timing) -> float:
+        """Controller tick k; returns u [N m] (the actuator applies ``u - u_d``)."""
         perf = time.perf_counter_ns
         if self.pd is not None:
             if self.eso is not None and self.use_eso_state:
-                velocity = float(self.eso.z[1])
-            r, rv = float(ref.angle(t)), float(ref.velocity(t))
+                velocity = self.eso.state[1]
+            r, rv = self._ref[k], self._ref_vel[k]
             t0 = perf()
             u = self.pd.step(r, rv, angle, velocity)
             timing["pd"].append(perf() - t0)
@@ -92,8 +106,8 @@ class Controllers:
         if self.eso is not None:
             u_d = self.eso.u_d
             if self.use_eso_state:
-                angle, velocity = float(self.eso.z[0]), float(self.eso.z[1])
-        horizon = ref.angle(t + self.horizon_offsets)
+                angle, velocity = self.eso.state[:2]
+        horizon = self._horizon[k]
         t0 = perf()
         u = self.mpc.step(angle, velocity, horizon, u_d)
         timing["mpc"].append(perf() - t0)

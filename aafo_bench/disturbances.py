@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import numpy as np
+
 from aafo_bench.gait import GaitReference
 from aafo_bench.scenario import DisturbanceConfig, GaitDisturbance, SineDisturbance
 
@@ -25,12 +27,12 @@ def make_disturbance(cfg: DisturbanceConfig, gait: GaitReference) -> Signal:
         gait: the stride shared with the reference.
 
     Returns:
-        ``t [s] -> torque [N m]``.
+        ``t [s] -> torque [N m]``, vectorised over arrays of times.
     """
     if isinstance(cfg, GaitDisturbance):
         mass = cfg.mass_kg
-        return lambda t: -mass * float(gait.moment_per_kg(t))
+        return lambda t: -mass * np.asarray(gait.moment_per_kg(t), dtype=float)
     if isinstance(cfg, SineDisturbance):
         amp, w, ph = cfg.amplitude_nm, 2.0 * math.pi * cfg.frequency_hz, cfg.phase_rad
-        return lambda t: amp * math.sin(w * t + ph)
-    return lambda t: 0.0
+        return lambda t: amp * np.sin(w * np.asarray(t, dtype=float) + ph)
+    return lambda t: np.zeros_like(np.asarray(t, dtype=float))

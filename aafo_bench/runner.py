@@ -2,8 +2,9 @@
 
 Every rate is a whole number of physics steps (checked when the scenario is validated).
 The plant sits behind a small interface (``AnkleSim`` here, ``StandSim`` for the stand):
-``reset``, ``measure``, ``apply`` the actuator torque, ``disturb``, ``sample`` its own
-signals, and ``step`` k physics steps.
+``reset``, ``prepare`` (known inputs on their tick grid), ``measure``, ``apply`` the
+actuator torque, ``disturb``, ``sample`` its own signals, and ``step`` k physics steps.
+Functions of time (reference, disturbance) are evaluated vectorised before the loop.
 Between two events the loop calls ``mj_step(m, d, nstep=k)``, so Python runs only at
 controller, observer, disturbance and sample ticks, never per physics step.
 
@@ -15,6 +16,7 @@ record a sample.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -124,10 +126,20 @@ def run(sc: Scenario, progress=None) -> RunResult:
     p_frm = sc.ticks(sc.metrics.frame_hz)
     periods = [p for p in (p_ctl, p_eso, p_dist, p_smp, p_frm) if p > 0]
 
-    th0 = float(ref.angle(0.0))
-    om0 = float(ref.velocity(0.0))
+    wall0 = time.perf_counter()
+    # Everything that is a known function of time is evaluated once, vectorised.
+    ref_smp = np.asarray(ref.angle(np.arange(n_total // p_smp + 1) * (p_smp * dt)), dtype=float)
+    th0 = float(ref_smp[0])
+    om0 = float(np.asarray(ref.velocity(np.zeros(1)))[0])
     plant.reset(th0, om0)
     ctl.reset(th0, om0)
+    ctl.prepare(ref, np.arange(n_total // p_ctl + 1) * (p_ctl * dt))
+    p_apply = math.gcd(p_ctl, p_eso) if p_eso else p_ctl  # ticks where the torque changes
+    plant.prepare(
+        np.arange(n_total // p_dist + 1) * (p_dist * dt),
+        np.arange(n_total // p_apply + 1) * (p_apply * dt),
+        p_apply,
+    )
 
     n_smp = n_total // p_smp + 1
     keys = (
@@ -152,7 +164,6 @@ def run(sc: Scenario, progress=None) -> RunResult:
     next_progress = 0.0
     perf = time.perf_counter_ns
     measure, apply, disturb, step = plant.measure, plant.apply, plant.disturb, plant.step
-    wall0 = time.perf_counter()
     tick = 0
     while True:
         t = tick * dt
@@ -166,7 +177,7 @@ def run(sc: Scenario, progress=None) -> RunResult:
             tau_sum = 0.0
         new_torque = False
         if tick % p_ctl == 0:
-            u = ctl.step(t, angle, velocity, ref, timing)
+            u = ctl.step(tick // p_ctl, angle, velocity, timing)
             if ctl.mpc is not None:
                 mpc_c0.append(ctl.mpc.last.initial_cost)
                 mpc_c.append(ctl.mpc.last.cost)
@@ -175,13 +186,13 @@ def run(sc: Scenario, progress=None) -> RunResult:
             new_torque = True
         if new_torque:
             tau_a = u - u_d
-            apply(tau_a, angle, t)
+            apply(tau_a, angle, tick)
         if tick % p_dist == 0:
-            disturb(t)
+            disturb(tick // p_dist)
         if tick % p_smp == 0:
             r = rec
             r["t"][i_smp] = t
-            r["ref"][i_smp] = ref.angle(t)
+            r["ref"][i_smp] = ref_smp[i_smp]
             r["angle"][i_smp] = angle
             r["velocity"][i_smp] = velocity
             r["u"][i_smp] = u
@@ -189,7 +200,7 @@ def run(sc: Scenario, progress=None) -> RunResult:
             r["tau_a"][i_smp] = tau_a
             r["tau_dist"][i_smp] = plant.disturbance_torque()
             if ctl.eso is not None:
-                r["eso_z1"][i_smp], r["eso_z2"][i_smp], r["eso_z3"][i_smp] = ctl.eso.z
+                r["eso_z1"][i_smp], r["eso_z2"][i_smp], r["eso_z3"][i_smp] = ctl.eso.state
             if ctl.mpc is not None and ctl.mpc.last is not None:
                 r["mpc_cost"][i_smp] = ctl.mpc.last.cost
                 r["mpc_iterations"][i_smp] = ctl.mpc.last.iterations
@@ -250,11 +261,15 @@ class AnkleSim:
     def measure(self, t: float) -> tuple[float, float]:
         return float(self._qpos[0]), float(self._qvel[0])
 
-    def apply(self, tau_a: float, angle: float, t: float) -> None:
+    def prepare(self, times: np.ndarray, apply_times: np.ndarray, apply_period: int) -> None:
+        """The disturbance at every disturbance tick [N m] (zero-order hold between)."""
+        self._dist_values = np.asarray(self._dist(times), dtype=float).tolist()
+
+    def apply(self, tau_a: float, angle: float, tick: int) -> None:
         self._ctrl_torque[0] = tau_a
 
-    def disturb(self, t: float) -> None:
-        self._ctrl_dist[0] = self._dist(t)
+    def disturb(self, k: int) -> None:
+        self._ctrl_dist[0] = self._dist_values[k]
 
     def disturbance_torque(self) -> float:
         return float(self._ctrl_dist[0])

@@ -22,8 +22,7 @@ from aafo_bench.stand import (
     CRANK,
     LINK_B_SPRING,
     MOTOR_ACT,
-    closure_error,
-    spring_torques,
+    SPRING_TENDONS,
     stand_spec,
 )
 from controllers.dnsea import DnSeaPositionCommand, StagedSpring
@@ -73,6 +72,16 @@ class StandSim:
         self._qvel = d.joint(ANKLE).qvel
         self._ctrl = d.actuator(MOTOR_ACT).ctrl
         self._kt = MOTOR.torque_constant
+        # Views and constants for the 1 kHz sampling, looked up once.
+        self._defl = d.joint(LINK_B_SPRING).qpos
+        self._tip_b = d.site("link_b_tip").xpos
+        self._tip_r = d.site("rocker_tip").xpos
+        self._anchor_foot = d.site("spring_anchor_foot").xpos
+        self._anchor_top = d.site("spring_anchor_top").xpos
+        self._pivot = d.joint(ANKLE).xanchor
+        tendons = [m.tendon(n).id for n in SPRING_TENDONS]
+        self._spring_k = [float(m.tendon_stiffness[t]) for t in tendons]
+        self._spring_l0 = [float(m.tendon_lengthspring[t][1]) for t in tendons]
         self._vel_window = 1e-3  # [s] backward difference of the ankle encoder
         self._prev = (0.0, -1.0)
         self._vel = 0.0
@@ -109,36 +118,57 @@ class StandSim:
             self._prev = (angle, t)
         return angle, self._vel
 
-    def apply(self, tau_a: float, angle: float, t: float) -> None:
+    def prepare(self, times: np.ndarray, apply_times: np.ndarray, apply_period: int) -> None:
+        """The reference at the ticks where ``apply`` runs, for the DN-SEA command's pose."""
+        self._apply_period = apply_period
+        if self._ref is not None:
+            self._ref_grid = np.asarray(self._ref.angle(apply_times), dtype=float).tolist()
+
+    def apply(self, tau_a: float, angle: float, tick: int) -> None:
         """Turn the ankle torque into the motor's position setpoint (delayed by MuJoCo).
 
         The four-bar's pose for the command is taken at the reference angle (feedforward)
         or at the measured one (see docs/decisions.md, D13).
         """
-        theta = float(self._ref.angle(t)) if self._ref is not None else angle
+        theta = self._ref_grid[tick // self._apply_period] if self._ref is not None else angle
         self._ctrl[0] = self.command.step(tau_a, theta)
 
-    def disturb(self, t: float) -> None:
+    def disturb(self, k: int) -> None:
         """The stand's disturbance is its springs, which MuJoCo applies itself."""
 
     def disturbance_torque(self) -> float:
-        """Total spring torque on the foot bed [N m] (the true disturbance)."""
-        self._spring = spring_torques(self.model, self.data)
-        return float(self._spring.sum())
+        """Total spring torque on the foot bed [N m] (the true disturbance).
+
+        Same formula as ``aafo_bench.stand.spring_torques`` (which the tests check against
+        MuJoCo's passive forces), in the plane of motion, on cached views.
+        """
+        fx, fz = self._anchor_foot[0], self._anchor_foot[2]
+        dx, dz = self._anchor_top[0] - fx, self._anchor_top[2] - fz
+        length = math.hypot(dx, dz)
+        rx, rz = fx - self._pivot[0], fz - self._pivot[2]
+        arm = (rx * dz - rz * dx) / length  # moment about -y of a unit pull along (dx, dz)
+        out = [
+            k * max(length - l0, 0.0) * arm
+            for k, l0 in zip(self._spring_k, self._spring_l0, strict=True)
+        ]
+        self._spring = out
+        return out[0] + out[1]
 
     def sample(self, rec: dict, i: int) -> None:
-        m, d = self.model, self.data
+        d = self.data
         rec["true_angle_rad"][i] = self._qpos[0]
         rec["motor_command_rad"][i] = self._ctrl[0]
-        rec["motor_angle_rad"][i] = self._encoder(float(d.actuator_length[self._act]),
-                                                  self.motor_res)  # fmt: skip
+        rec["motor_angle_rad"][i] = self._encoder(
+            float(d.actuator_length[self._act]), self.motor_res
+        )
         # The driver limits the current: the delivered current is the (saturated) motor
         # torque over Kt; the unsaturated state d.act would exceed the limit.
         rec["motor_current_a"][i] = d.actuator_force[self._act] / self._kt
         rec["motor_torque_nm"][i] = d.actuator_force[self._act]
         rec["spring_light_nm"][i], rec["spring_medium_nm"][i] = self._spring
-        rec["link_b_deflection_m"][i] = d.joint(LINK_B_SPRING).qpos[0]
-        rec["closure_error_m"][i] = closure_error(m, d)
+        rec["link_b_deflection_m"][i] = self._defl[0]
+        gap = self._tip_b - self._tip_r
+        rec["closure_error_m"][i] = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
 
     def step(self, k: int) -> None:
         mujoco.mj_step(self.model, self.data, nstep=k)

@@ -89,7 +89,9 @@ class DnSeaPositionCommand:
         """
         lo, hi = self.map.theta_limits
         theta = min(max(theta, lo), hi)
-        x = self.spring.deflection(float(self.map.coupler_tension(tau_ankle, theta)))
+        _, theta_b, psi = self.map.solve_scalar(theta)
+        tension = -tau_ankle / (self.map.c * math.sin(theta_b - psi))  # rocker statics
+        x = self.spring.deflection(tension)
         return min(max(x, -self.travel), self.travel)
 
     def crank_angle(self, tau_ankle: float, theta: float) -> float:
@@ -97,7 +99,7 @@ class DnSeaPositionCommand:
         x = self.deflection(tau_ankle, theta)
         lo, hi = self.map.theta_limits
         theta = min(max(theta, lo), hi)
-        return float(self.map.crank_angle(theta, self.map.b + x))
+        return self.map.solve_scalar(theta, self.map.b + x)[0]
 
     def step(self, tau_ankle: float, theta: float) -> float:
         """Motor position command [rad at the motor shaft], zero at the neutral, unloaded pose."""

@@ -88,7 +88,8 @@ class ExtendedStateObserver:
         self.alphas = tuple(float(a) for a in alphas)
         self.delta = float(delta)
         self.substeps = int(substeps)
-        self.z = np.zeros(3)
+        self._linear = self.alphas == (1.0, 1.0, 1.0)  # fal is then the identity
+        self._z = [0.0, 0.0, 0.0]
 
     def reset(self, angle: float = 0.0, velocity: float = 0.0, u_d: float = 0.0) -> None:
         """Start the observer at a known state.
@@ -98,15 +99,26 @@ class ExtendedStateObserver:
             velocity: initial velocity estimate [rad/s].
             u_d: initial disturbance estimate [N m].
         """
-        self.z = np.array([angle, velocity, u_d / self.inertia], dtype=float)
+        self._z = [float(angle), float(velocity), float(u_d) / self.inertia]
+
+    @property
+    def state(self) -> tuple[float, float, float]:
+        """Observer state ``(z1, z2, z3)`` as floats (cheap, for the loop)."""
+        z1, z2, z3 = self._z
+        return z1, z2, z3
+
+    @property
+    def z(self) -> np.ndarray:
+        """Observer state ``(z1, z2, z3)`` [rad, rad/s, rad/s^2]."""
+        return np.array(self._z)
 
     @property
     def u_d(self) -> float:
         """Estimated disturbance torque ``J z3`` [N m] (positive in the dorsiflexion sense)."""
-        return self.inertia * float(self.z[2])
+        return self.inertia * self._z[2]
 
     def update(self, angle: float, tau_a: float) -> float:
-        """Advance the observer by one period.
+        """Advance the observer by one period (forward Euler, ``substeps`` times).
 
         Args:
             angle: measured ankle angle [rad].
@@ -115,22 +127,34 @@ class ExtendedStateObserver:
         Returns:
             The new disturbance estimate ``u_d`` [N m].
         """
-        z1, z2, z3 = self.z
+        z1, z2, z3 = self._z
         b1, b2, b3 = self.betas
-        a1, a2, a3 = self.alphas
         h = self.dt / self.substeps
         inv_j = 1.0 / self.inertia
-        for _ in range(self.substeps):
-            e = angle - z1
-            dz1 = z2 + b1 * fal(e, a1, self.delta)
-            dz2 = (
-                z3
-                + (tau_a - self.damping * z2 - self.stiffness * z1) * inv_j
-                + b2 * fal(e, a2, self.delta)
-            )
-            dz3 = b3 * fal(e, a3, self.delta)
-            z1 += h * dz1
-            z2 += h * dz2
-            z3 += h * dz3
-        self.z[0], self.z[1], self.z[2] = z1, z2, z3
+        damping, stiffness = self.damping, self.stiffness
+        if self._linear:
+            for _ in range(self.substeps):
+                e = angle - z1
+                dz1 = z2 + b1 * e
+                dz2 = z3 + (tau_a - damping * z2 - stiffness * z1) * inv_j + b2 * e
+                dz3 = b3 * e
+                z1 += h * dz1
+                z2 += h * dz2
+                z3 += h * dz3
+        else:
+            a1, a2, a3 = self.alphas
+            delta = self.delta
+            for _ in range(self.substeps):
+                e = angle - z1
+                dz1 = z2 + b1 * fal(e, a1, delta)
+                dz2 = (
+                    z3
+                    + (tau_a - damping * z2 - stiffness * z1) * inv_j
+                    + b2 * fal(e, a2, delta)
+                )
+                dz3 = b3 * fal(e, a3, delta)
+                z1 += h * dz1
+                z2 += h * dz2
+                z3 += h * dz3
+        self._z = [z1, z2, z3]
         return self.inertia * z3

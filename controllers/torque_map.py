@@ -94,21 +94,27 @@ class FourBarTorqueMap:
         psi = self.psi0 + theta
         return self.a * np.sin(theta_b - phi) / (self.c * np.sin(theta_b - psi))
 
-    def ratio_scalar(self, theta: float) -> float:
-        """``ratio`` for one angle in plain float arithmetic (the MPC's hot path) [-]."""
-        lo, hi = self.theta_limits
-        theta = lo if theta < lo else hi if theta > hi else theta
+    def solve_scalar(self, theta: float, coupler: float | None = None):
+        """``solve`` for one angle in plain float arithmetic: ``(phi, theta_b, psi)`` [rad]."""
+        b = self.b if coupler is None else coupler
         psi = self.psi0 + theta
         qx, qz = self.c * math.cos(psi), self.c * math.sin(psi)
         dx, dz = qx - self.pivot[0], qz - self.pivot[1]
         dist = math.hypot(dx, dz)
         ex, ez = dx / dist, dz / dist
-        along = (self.a * self.a - self.b * self.b + dist * dist) / (2.0 * dist)
+        along = (self.a * self.a - b * b + dist * dist) / (2.0 * dist)
         h = self.branch * math.sqrt(max(self.a * self.a - along * along, 0.0))
         px = self.pivot[0] + along * ex - h * ez
         pz = self.pivot[1] + along * ez + h * ex
         phi = math.atan2(pz - self.pivot[1], px - self.pivot[0])
         theta_b = math.atan2(qz - pz, qx - px)
+        return phi, theta_b, psi
+
+    def ratio_scalar(self, theta: float) -> float:
+        """``ratio`` for one angle in plain float arithmetic (the MPC's hot path) [-]."""
+        lo, hi = self.theta_limits
+        theta = lo if theta < lo else hi if theta > hi else theta
+        phi, theta_b, psi = self.solve_scalar(theta)
         return self.a * math.sin(theta_b - phi) / (self.c * math.sin(theta_b - psi))
 
     def ratio_paper_form(self, theta):

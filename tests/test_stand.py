@@ -41,8 +41,23 @@ def _assemble(m, d, theta):
     mujoco.mj_forward(m, d)
 
 
-NAMED = {"body", "joint", "geom", "site", "camera", "light", "dcmotor", "motor", "connect",
-         "fixed", "spatial", "jointpos", "actuatorpos", "actuatorfrc", "tendonpos"}  # fmt: skip
+NAMED = {
+    "body",
+    "joint",
+    "geom",
+    "site",
+    "camera",
+    "light",
+    "dcmotor",
+    "motor",
+    "connect",
+    "fixed",
+    "spatial",
+    "jointpos",
+    "actuatorpos",
+    "actuatorfrc",
+    "tendonpos",
+}
 
 
 def _unnamed(el, inside_ref=False):
@@ -64,8 +79,12 @@ def test_every_element_is_named():
 def test_model_contract():
     m = _model("heavy")
     assert (m.nq, m.nv, m.nu, m.neq) == (4, 4, 1, 1)
-    assert [m.joint(i).name for i in range(m.njnt)] == [ANKLE, CRANK, "link_b_pivot",
-                                                        "link_b_spring"]  # fmt: skip
+    assert [m.joint(i).name for i in range(m.njnt)] == [
+        ANKLE,
+        CRANK,
+        "link_b_pivot",
+        "link_b_spring",
+    ]
     a = m.actuator(MOTOR_ACT).id
     assert m.actuator_gear[a, 0] == MOTOR.gear_ratio
     assert m.actuator_delay[a] == pytest.approx(MOTOR.delay)
@@ -180,3 +199,23 @@ def test_dnsea_command_at_zero_torque_is_the_rigid_pose():
     for theta in (-0.3, 0.0, 0.15):
         want = MOTOR.gear_ratio * (MAP.crank_angle(theta) - MAP.crank_angle(0.0))
         assert cmd.step(0.0, theta) == pytest.approx(float(want), abs=1e-12)
+
+
+def test_the_loops_spring_torque_is_the_tested_one():
+    """StandSim's fast spring torque equals ``spring_torques`` (checked against MuJoCo)."""
+    from aafo_bench.scenario import Scenario
+    from aafo_bench.stand_sim import StandSim
+
+    sc = Scenario(
+        name="s",
+        duration_s=0.1,
+        plant={"kind": "stand", "springs": "heavy"},
+        controller={"kind": "pd"},
+        eso={"enabled": True},
+    )
+    sim = StandSim(sc, NOMINAL_ANKLE, reference=None)
+    for theta in (-0.3, -0.05, 0.1):
+        _assemble(sim.model, sim.data, theta)
+        assert sim.disturbance_torque() == pytest.approx(
+            float(spring_torques(sim.model, sim.data).sum()), rel=1e-12, abs=1e-12
+        )

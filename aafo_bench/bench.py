@@ -1,0 +1,229 @@
+"""``aafo-bench bench``: what the controllers and the co-simulation cost on this machine.
+
+A benchmark, not a test: it measures and reports; nothing here asserts a time.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from aafo_bench.controllers_factory import build_controllers, build_mpc
+from aafo_bench.execute import run_many
+from aafo_bench.loader import load_all, load_scenario
+from aafo_bench.paper import TIMING_US
+from aafo_bench.reference import make_reference
+from aafo_bench.resources import scenarios_dir
+from aafo_bench.runner import gait_of, make_plant, nominal_params, run
+from controllers.initial_horizon import initial_horizon
+from controllers.mpc_exact import ExactSolver
+from controllers.mpc_problem import Stage
+
+TABLE1_CASE = "table1/mpc_eso__gait.yaml"
+TABLE2_CASE = "table2/mpc_eso__heavy.yaml"
+
+
+def _stats(us: np.ndarray) -> dict[str, float]:
+    return {
+        "mean": float(us.mean()),
+        "std": float(us.std()),
+        "max": float(us.max()),
+        "p99": float(np.percentile(us, 99)),
+        "calls": int(us.size),
+    }
+
+
+def mpc_stages(path: Path) -> tuple[list[Stage], object]:
+    """The MPC's inputs at each of its ticks in a Table 1 run (from the recorded signals)."""
+    sc = load_scenario(path)
+    res = run(sc)
+    s = res.samples
+    ref = make_reference(sc.reference, gait_of(sc))
+    every = round(sc.metrics.sample_hz / sc.controller.rate_hz)
+    offsets = np.arange(1, sc.controller.horizon_n + 1) * sc.controller.prediction_dt
+    stages = []
+    for i in range(0, s["t"].size, every):
+        t = s["t"][i]
+        stages.append(
+            Stage(
+                float(s["eso_z1"][i]),
+                float(s["eso_z2"][i]),
+                np.asarray(ref.angle(t + offsets), dtype=float),
+                float(s["u_d"][i]),
+            )
+        )
+    return stages, sc
+
+
+def time_mpc(sc, stages, backend: str, repeat: int = 3) -> dict[str, float]:
+    """Per-solve wall time [us] of the paper's MPC (initial horizon + 50 iterations)."""
+    cfg = sc.controller.model_copy(update={"backend": backend})
+    mpc = build_mpc(cfg, nominal_params(sc))
+    for st in stages[:20]:  # warm-up (and numba's first call)
+        mpc.step(st.angle, st.velocity, st.ref, st.u_d)
+    perf = time.perf_counter_ns
+    out = []
+    for _ in range(repeat):
+        for st in stages:
+            t0 = perf()
+            mpc.step(st.angle, st.velocity, st.ref, st.u_d)
+            out.append(perf() - t0)
+    return _stats(np.asarray(out) / 1e3)
+
+
+def optimality_gap(sc, stages) -> dict[str, float]:
+    """Cost of the paper solver's solution over the optimal cost, per stage [-]."""
+    mpc = build_mpc(sc.controller.model_copy(update={"backend": "python"}), nominal_params(sc))
+    p = mpc.problem
+    exact = ExactSolver()
+    gaps = []
+    for st in stages:
+        u0 = initial_horizon(p.plant, st.angle, st.velocity, st.ref, p.m, mpc.alpha, mpc.hold_last)
+        paper = mpc.solver.solve(p, st, u0)
+        best = exact.solve(p, st, paper.u)
+        gaps.append(paper.cost / max(best.cost, 1e-300))
+    g = np.asarray(gaps)
+    return {
+        "median": float(np.median(g)),
+        "mean": float(g.mean()),
+        "p90": float(np.percentile(g, 90)),
+        "max": float(g.max()),
+        "share_within_1pct": float(np.mean(g <= 1.01)),
+        "stages": int(g.size),
+    }
+
+
+def time_eso_pd(sc, n: int = 20000) -> tuple[dict, dict]:
+    """Per-call time [us] of an ESO update and a PD update."""
+    ctl = build_controllers(
+        sc.model_copy(update={"eso": sc.eso.model_copy(update={"enabled": True})}),
+        nominal_params(sc),
+    )
+    eso = ctl.eso
+    eso.reset(0.0, 0.0, 0.0)
+    from controllers.pd import PDController
+
+    pd = PDController()
+    rng = np.random.default_rng(0)
+    angles = rng.normal(0, 0.01, n).tolist()
+    perf = time.perf_counter_ns
+    t_eso, t_pd = [], []
+    for a in angles:
+        t0 = perf()
+        eso.update(a, 1.0)
+        t1 = perf()
+        pd.step(0.0, 0.0, a, 0.1)
+        t2 = perf()
+        t_eso.append(t1 - t0)
+        t_pd.append(t2 - t1)
+    return _stats(np.asarray(t_eso) / 1e3), _stats(np.asarray(t_pd) / 1e3)
+
+
+def overhead_ratio(path: Path) -> dict[str, float]:
+    """Co-simulation wall time over bare ``mj_step`` of the same model for the same time."""
+    sc = load_scenario(path)
+    run(
+        sc.model_copy(
+            update={
+                "duration_s": min(0.2, sc.duration_s),
+                "metrics": sc.metrics.model_copy(update={"settle_s": 0.0}),
+            }
+        )
+    )
+    cosim = run(sc).wall_time_s
+    nominal = nominal_params(sc)
+    gait = gait_of(sc)
+    plant = make_plant(sc, nominal, gait, make_reference(sc.reference, gait))
+    m, d = plant.model, plant.data
+    n = round(sc.duration_s / sc.plant.timestep_s)
+    t0 = time.perf_counter()
+    mujoco.mj_step(m, d, nstep=n)
+    bare = time.perf_counter() - t0
+    return {
+        "cosim_s": cosim,
+        "bare_mujoco_s": bare,
+        "ratio": cosim / bare,
+        "scenario": sc.name,
+        "steps": n,
+    }
+
+
+def tables_regen(jobs: int | None = None) -> float:
+    """Wall time to run every Table 1 and Table 2 scenario on all cores [s]."""
+    scenarios = load_all([scenarios_dir() / "table1", scenarios_dir() / "table2"])
+    t0 = time.perf_counter()
+    for _ in run_many(scenarios, None, jobs):
+        pass
+    return time.perf_counter() - t0
+
+
+def run_bench(quick: bool = False) -> dict:
+    """Every measurement of ``aafo-bench bench``."""
+    root = scenarios_dir()
+    stages, sc = mpc_stages(root / TABLE1_CASE)
+    mpc_fast = time_mpc(sc, stages, "numba")
+    mpc_py = time_mpc(sc, stages[: 60 if quick else None], "python", repeat=1)
+    eso, pd = time_eso_pd(sc)
+    gap = optimality_gap(sc, stages[:: 8 if quick else 1])
+    out = {
+        "machine": {
+            "cpu": platform.processor() or platform.machine(),
+            "cores": os.cpu_count(),
+            "python": platform.python_version(),
+        },
+        "mpc_solve_us": mpc_fast,
+        "mpc_solve_us_python_reference": mpc_py,
+        "eso_update_us": eso,
+        "pd_update_us": pd,
+        "paper_us": TIMING_US,
+        "optimality_gap": gap,
+        "cosim_overhead": {
+            "table1": overhead_ratio(root / TABLE1_CASE),
+            "table2": overhead_ratio(root / TABLE2_CASE),
+        },
+    }
+    out["cosim_overhead_ratio"] = {k: v["ratio"] for k, v in out["cosim_overhead"].items()}
+    out["tables_regen_s"] = None if quick else tables_regen()
+    return out
+
+
+def format_bench(b: dict) -> str:
+    """The benchmark as text, beside the paper's C++ figures and the targets."""
+    p = b["paper_us"]
+    m, mp = b["mpc_solve_us"], b["mpc_solve_us_python_reference"]
+    lines = [
+        f"machine: {b['machine']['cpu']}, {b['machine']['cores']} cores, "
+        f"Python {b['machine']['python']}",
+        "per call [us]            mean      std      max   | paper C++ mean / std / max",
+        f"MPC (numba kernel)  {m['mean']:9.2f}{m['std']:9.2f}{m['max']:9.1f}   | "
+        f"{p['mpc']['mean']} / {p['mpc']['std']} / {p['mpc']['max']}   (target <= 20 / - / 100)",
+        f"MPC (Python ref.)   {mp['mean']:9.2f}{mp['std']:9.2f}{mp['max']:9.1f}   |",
+        f"ESO update          {b['eso_update_us']['mean']:9.2f}"
+        f"{b['eso_update_us']['std']:9.2f}{b['eso_update_us']['max']:9.1f}   | "
+        f"{p['eso']['mean']} / {p['eso']['std']} / {p['eso']['max']}   (target <= 5)",
+        f"PD update           {b['pd_update_us']['mean']:9.2f}"
+        f"{b['pd_update_us']['std']:9.2f}{b['pd_update_us']['max']:9.1f}   | "
+        f"{p['pd']['mean']} / {p['pd']['std']} / {p['pd']['max']}",
+    ]
+    g = b["optimality_gap"]
+    lines.append(
+        f"paper solver cost / optimal cost over {g['stages']} Table 1 stages: median "
+        f"{g['median']:.3f}, mean {g['mean']:.3f}, p90 {g['p90']:.3f}, max {g['max']:.3f}; "
+        f"{100 * g['share_within_1pct']:.0f} % within 1 %"
+    )
+    for k, v in b["cosim_overhead"].items():
+        lines.append(
+            f"co-simulation overhead {k} ({v['scenario']}): {v['cosim_s']:.3f} s / bare MuJoCo "
+            f"{v['bare_mujoco_s']:.3f} s = {v['ratio']:.2f}x   (target <= 1.3)"
+        )
+    if b["tables_regen_s"] is not None:
+        lines.append(
+            f"Table 1 + Table 2 regenerated in {b['tables_regen_s']:.1f} s on "
+            f"{b['machine']['cores']} cores   (target <= 15 s)"
+        )
+    return "\n".join(lines)
