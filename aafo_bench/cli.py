@@ -1,25 +1,32 @@
 """The ``aafo-bench`` command line.
 
 Exit codes: 0 success, 2 invalid input (one message naming file, key and value; nothing
-written). Anything else is a bug and shows its traceback.
+written); ``check`` exits 1 when a bound is violated. Anything else is a bug and shows its
+traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import shlex
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 from aafo_bench import __version__
-from aafo_bench.loader import InputError, load_all
+from aafo_bench.loader import InputError, load_all, scenario_files
+from aafo_bench.reproduce import TABLES
 
 EPILOG = """\
 examples:
   aafo-bench run scenarios/table1/mpc_eso__gait.yaml
   aafo-bench run scenarios/table1 --out runs --set eso.alphas=[1,1,1]
-  aafo-bench reproduce table1 --json table1.json
+  aafo-bench reproduce table1 --json table1.json --markdown table1.md
+  aafo-bench view runs/t1_mpc_eso_gait
+  aafo-bench check scenarios/table1 --junit junit.xml --no-record
+  aafo-bench report runs --out reports
 
 A scenario is a YAML file of plain data; every controller setting has the paper's value as
 its default. See README.md for the fields, and docs/decisions.md for what the paper leaves
@@ -54,6 +61,25 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
+def _add_record(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--no-record",
+        dest="record",
+        action="store_false",
+        help="do not write DIR/<name>/recording.rrd (metrics.json and samples.npz still are)",
+    )
+
+
+def _add_duration(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="override duration_s (and clip metrics.settle_s) for quick looks",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="aafo-bench",
@@ -73,7 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run scenarios. PATH is a YAML file or a folder of them. Every file is "
         "validated before anything runs. For each scenario, DIR/<name>/metrics.json holds "
         "rmse_rad, max_abs_error_rad, sim_time_s, wall_time_s and per-call controller "
-        "timing_us (mean, std, max).",
+        "timing_us (mean, std, max); samples.npz the sampled signals; recording.rrd a rerun "
+        "recording (see `aafo-bench view`).",
     )
     p_run.add_argument("paths", nargs="+", type=Path, metavar="PATH")
     p_run.add_argument(
@@ -83,13 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="output folder (default: runs)",
     )
-    p_run.add_argument(
-        "--duration",
-        type=float,
-        default=None,
-        metavar="S",
-        help="override duration_s (and clip metrics.settle_s) for quick looks",
-    )
+    _add_duration(p_run)
+    _add_record(p_run)
     _add_common(p_run)
 
     p_rep = sub.add_parser(
@@ -98,9 +120,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run every scenario of a paper table and print, per cell, our value, "
         "the paper's, and their ratio.",
     )
-    p_rep.add_argument("table", choices=["table1"], help="which table")
+    p_rep.add_argument("table", choices=sorted(TABLES), help="which table")
     p_rep.add_argument(
         "--json", type=Path, default=None, metavar="FILE", help='write {"rows": [...]} to FILE'
+    )
+    p_rep.add_argument(
+        "--markdown", type=Path, default=None, metavar="FILE", help="write the table as markdown"
     )
     p_rep.add_argument(
         "--scenarios",
@@ -114,9 +139,68 @@ def build_parser() -> argparse.ArgumentParser:
         type=Path,
         default=None,
         metavar="DIR",
-        help="also write each run's metrics.json under DIR",
+        help="also write each run's metrics.json, samples.npz and recording.rrd under DIR",
     )
+    _add_record(p_rep)
     _add_common(p_rep)
+
+    p_chk = sub.add_parser(
+        "check",
+        help="run scenarios and hold their metrics to the scenarios' expect: bounds",
+        description="Run scenarios (as `run`) and evaluate each scenario's `expect:` bounds, "
+        "e.g. `rmse_rad: {max: 0.008}` or `timing_us.mpc.mean: {max: 2000}`, against its "
+        "metrics.json. Prints scenario, metric, bound, value, PASS/FAIL. Exit code 0 when "
+        "every bound holds, 1 when any is violated, 2 on invalid input (including a metric "
+        "name that metrics.json does not have).",
+    )
+    p_chk.add_argument("paths", nargs="+", type=Path, metavar="PATH")
+    p_chk.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs"),
+        metavar="DIR",
+        help="output folder (default: runs)",
+    )
+    p_chk.add_argument(
+        "--junit",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="write JUnit XML: one testsuite per scenario, one testcase per bound",
+    )
+    _add_duration(p_chk)
+    _add_record(p_chk)
+    _add_common(p_chk)
+
+    p_view = sub.add_parser(
+        "view",
+        help="open the rerun viewer on a recording or a run folder",
+        description="Open the rerun viewer (the `rerun` executable shipped with rerun-sdk) "
+        "on PATH: a .rrd file, a run folder (DIR/<name>/recording.rrd) or a folder of runs "
+        "(all their recordings).",
+    )
+    p_view.add_argument("paths", nargs="+", type=Path, metavar="PATH")
+    p_view.add_argument(
+        "--dry-run", action="store_true", help="print the viewer's command line, do not start it"
+    )
+
+    p_report = sub.add_parser(
+        "report",
+        help="PNG figures of runs (like the paper's Figs. 7 and 10) and tables as markdown",
+        description="Draw one PNG per run from its samples.npz and metrics.json: reference "
+        "against actual angle, tracking error, estimated against true disturbance, motor "
+        "current (or torque). RUN_DIR is a run folder (DIR/<name>) or a folder of runs. When "
+        "the runs hold every cell of a paper table, also write <table>.md beside the PNGs.",
+    )
+    p_report.add_argument("paths", nargs="+", type=Path, metavar="RUN_DIR")
+    p_report.add_argument(
+        "--out",
+        type=Path,
+        default=Path("reports"),
+        metavar="DIR",
+        help="output folder (default: reports)",
+    )
+    p_report.add_argument("--quiet", action="store_true", help="print nothing but errors")
     return parser
 
 
@@ -137,46 +221,92 @@ def _load_with_duration(paths, overrides, duration):
     return out
 
 
+def _sources(files: list[Path], overrides: list[str], duration: float | None) -> list[str]:
+    """Each scenario file's text as it is stored in recordings, with what edited it."""
+    texts = []
+    for f in files:
+        head = f"# {f}\n"
+        if overrides:
+            head += "# edited by: " + " ".join(f"--set {shlex.quote(o)}" for o in overrides) + "\n"
+        if duration is not None:
+            head += f"# edited by: --duration {duration:g}\n"
+        texts.append(head + f.read_text(encoding="utf-8"))
+    return texts
+
+
+def _load(args):
+    """Scenarios, their files and their YAML texts, or an InputError before anything runs."""
+    duration = getattr(args, "duration", None)
+    scenarios = _load_with_duration(args.paths, args.overrides, duration)
+    files = scenario_files(args.paths)  # load_all keeps this order
+    return scenarios, files, _sources(files, args.overrides, duration)
+
+
 def _check_outputs(args) -> None:
     """Refuse output paths that cannot be written, before anything runs."""
     out = getattr(args, "out", None)
     if out is not None and out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: exists and is not a folder")
-    json_path = getattr(args, "json", None)
-    if json_path is not None and json_path.is_dir():
-        raise InputError(f"--json {json_path}: is a folder, expected a file name")
+    for flag in ("json", "markdown", "junit"):
+        path = getattr(args, flag, None)
+        if path is not None and path.is_dir():
+            raise InputError(f"--{flag} {path}: is a folder, expected a file name")
 
 
-def cmd_run(args) -> int:
+def _recorder(args):
+    """Start the recordings' writer process first thing, so that it imports rerun while the
+    scenarios are loaded and the first simulation runs; None when nothing is recorded."""
+    if not getattr(args, "record", False) or getattr(args, "out", None) is None:
+        return None
+    from aafo_bench.recording import Recorder
+
+    return Recorder()
+
+
+def _run_all(args, scenarios, sources, out_dir, stream=sys.stdout, recorder=None) -> list[dict]:
     from aafo_bench.execute import run_many, summary_line
 
-    scenarios = _load_with_duration(args.paths, args.overrides, args.duration)
-    _check_outputs(args)
     t0 = time.perf_counter()
+    n = len(scenarios)
+    results: list[dict] = [{}] * n
+    runs = run_many(
+        scenarios,
+        out_dir,
+        args.jobs,
+        record=recorder is not None,
+        sources=sources,
+        recorder=recorder,
+    )
+    for k, (i, metrics) in enumerate(runs, start=1):
+        results[i] = metrics
+        if not args.quiet:
+            print(summary_line(k, n, metrics, t0), file=stream, flush=True)
+    return results
+
+
+def cmd_run(args, recorder=None) -> int:
+    scenarios, _, sources = _load(args)
+    _check_outputs(args)
     n = len(scenarios)
     if not args.quiet:
         print(f"running {n} scenario{'s' * (n != 1)} -> {args.out}/", flush=True)
-    for k, (_, metrics) in enumerate(run_many(scenarios, args.out, args.jobs), start=1):
-        if not args.quiet:
-            print(summary_line(k, n, metrics, t0), flush=True)
+    _run_all(args, scenarios, sources, args.out, recorder=recorder)
     return 0
 
 
-def cmd_reproduce(args) -> int:
-    from aafo_bench.execute import run_many, summary_line, write_json_atomic
+def cmd_reproduce(args, recorder=None) -> int:
+    from aafo_bench.execute import write_json_atomic, write_text_atomic
+    from aafo_bench.report import format_markdown
     from aafo_bench.reproduce import check_grid, format_table, rows, timing_rows
     from aafo_bench.resources import scenarios_dir
 
     folder = args.scenarios or scenarios_dir() / args.table
-    scenarios = load_all([folder], args.overrides)
+    args.paths = [folder]
+    scenarios, _, sources = _load(args)
     check_grid(args.table, scenarios)
     _check_outputs(args)
     t0 = time.perf_counter()
-    results: list[dict] = [{}] * len(scenarios)
-    for k, (i, metrics) in enumerate(run_many(scenarios, args.out, args.jobs), start=1):
-        results[i] = metrics
-        if not args.quiet:
-            print(summary_line(k, len(scenarios), metrics, t0), file=sys.stderr, flush=True)
+    results = _run_all(args, scenarios, sources, args.out, sys.stderr, recorder)
     table_rows = rows(args.table, results)
     t_rows = timing_rows(results)
     if not args.quiet:
@@ -192,19 +322,128 @@ def cmd_reproduce(args) -> int:
                 "overrides": args.overrides,
             },
         )
+    if args.markdown is not None:
+        write_text_atomic(args.markdown, format_markdown(table_rows, t_rows, args.table))
     return 0
+
+
+def cmd_check(args, recorder=None) -> int:
+    from aafo_bench.check import evaluate, format_table, junit_xml, validate_names
+    from aafo_bench.execute import write_text_atomic
+
+    scenarios, files, sources = _load(args)
+    _check_outputs(args)
+    validate_names(scenarios, files)
+    results = _run_all(args, scenarios, sources, args.out, sys.stderr, recorder)
+    outcomes = []
+    for sc, f, metrics in zip(scenarios, files, results, strict=True):
+        outcomes += evaluate(sc, metrics, f)
+    unbounded = [sc.name for sc in scenarios if not sc.expect]
+    print(format_table(outcomes, unbounded))
+    if args.junit is not None:
+        walls = {m["scenario"]: float(m.get("wall_time_s", 0.0)) for m in results}
+        write_text_atomic(args.junit, junit_xml(scenarios, outcomes, files, walls))
+    return 1 if any(not o.passed for o in outcomes) else 0
+
+
+def _recordings(paths: list[Path]) -> list[Path]:
+    """The .rrd files a ``view`` PATH names: a file, a run folder, or a folder of runs."""
+    from aafo_bench.execute import RECORDING
+
+    files: list[Path] = []
+    problems = []
+    for p in paths:
+        if p.is_file():
+            if p.suffix != ".rrd":
+                problems.append(f"{p}: not a rerun recording (expected a .rrd file)")
+            files.append(p)
+        elif p.is_dir():
+            found = [p / RECORDING] if (p / RECORDING).is_file() else []
+            found = found or sorted(d / RECORDING for d in p.iterdir() if (d / RECORDING).is_file())
+            if not found:
+                hint = " (was it run with --no-record?)" if (p / "metrics.json").is_file() else ""
+                problems.append(f"{p}: no {RECORDING} in it or its subfolders{hint}")
+            files += found
+        else:
+            problems.append(f"{p}: no such file or folder")
+    if problems:
+        raise InputError("\n".join(problems))
+    return files
+
+
+def viewer_executable() -> str | None:
+    """The ``rerun`` viewer shipped with rerun-sdk (package ``rerun_cli``), else on PATH."""
+    import importlib.util
+    import shutil
+
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is not None and spec.origin is not None:
+        exe = Path(spec.origin).with_name("rerun" + (".exe" if sys.platform == "win32" else ""))
+        if exe.is_file():
+            return str(exe)
+    return shutil.which("rerun")
+
+
+def cmd_view(args) -> int:
+    files = _recordings(args.paths)
+    exe = viewer_executable() or "rerun"
+    cmd = [exe, *(str(f) for f in files)]
+    if args.dry_run:
+        print(shlex.join(cmd))
+        return 0
+    try:
+        return subprocess.call(cmd)
+    except FileNotFoundError:
+        sys.stderr.write(f"aafo-bench: error: cannot start the rerun viewer ({exe})\n")
+        return 1
+
+
+def cmd_report(args) -> int:
+    from aafo_bench.report import find_runs, load_run, table_problems, write_figure, write_tables
+
+    if args.out.exists() and not args.out.is_dir():
+        raise InputError(f"--out {args.out}: exists and is not a folder")
+    runs = find_runs(args.paths)
+    loaded = [load_run(r)[0] for r in runs]  # every run readable before anything is written
+    for run in runs:
+        path = write_figure(run, args.out)
+        if not args.quiet:
+            print(path)
+    for path in write_tables(loaded, args.out):
+        if not args.quiet:
+            print(path)
+    if not args.quiet:
+        for table, why in table_problems(loaded).items():
+            print(f"no {table}.md: {why}", file=sys.stderr)
+    return 0
+
+
+COMMANDS = {
+    "run": cmd_run,
+    "reproduce": cmd_reproduce,
+    "check": cmd_check,
+    "view": cmd_view,
+    "report": cmd_report,
+}
+
+
+RECORDING_COMMANDS = {"run", "reproduce", "check"}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    recorder = _recorder(args) if args.command in RECORDING_COMMANDS else None
     try:
-        if args.command == "run":
-            return cmd_run(args)
-        return cmd_reproduce(args)
+        if recorder is not None:
+            return COMMANDS[args.command](args, recorder)
+        return COMMANDS[args.command](args)
     except InputError as exc:
         sys.stderr.write(f"aafo-bench: error: {exc}\n")
         return 2
+    finally:
+        if recorder is not None:
+            recorder.close()
 
 
 if __name__ == "__main__":

@@ -1,38 +1,136 @@
-"""Run validated scenarios, in parallel over processes, and write their outputs atomically."""
+"""Run validated scenarios, in parallel over processes, and write their outputs atomically.
+
+Each scenario writes ``DIR/<name>/metrics.json``, ``scenario.json`` and ``samples.npz``,
+and, unless recording is off, ``recording.rrd``. Recordings are written by one separate
+writer process (``recording.Recorder``), started before the first run, so that importing
+rerun (about half a second) and encoding the files overlap the simulations.
+"""
 
 from __future__ import annotations
 
+import io
 import json
+import multiprocessing
 import os
 import sys
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from aafo_bench.metrics import compute_metrics
-from aafo_bench.runner import run
+from aafo_bench.recording import Recorder
+from aafo_bench.runner import RunResult, run
 from aafo_bench.scenario import Scenario
+
+RECORDING = "recording.rrd"
+SAMPLES = "samples.npz"
+
+
+def _tmp(path: Path) -> Path:
+    return path.with_name(f".{path.name}.tmp{os.getpid()}")
+
+
+def write_bytes_atomic(path: Path, data: bytes) -> None:
+    """Write through a temporary file and a rename, so no reader sees half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _tmp(path)
+    tmp.write_bytes(data)
+    tmp.replace(path)
 
 
 def write_json_atomic(path: Path, payload: Any) -> None:
     """Write JSON through a temporary file and a rename, so no reader sees half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(json.dumps(payload, indent=2, sort_keys=False) + "\n", encoding="utf-8")
-    tmp.replace(path)
+    text = json.dumps(payload, indent=2, sort_keys=False) + "\n"
+    write_bytes_atomic(path, text.encode("utf-8"))
 
 
-def run_one(sc: Scenario, out_dir: Path | None, progress: Callable | None = None) -> dict:
-    """Run a scenario and, if ``out_dir`` is given, write ``out_dir/<name>/metrics.json``."""
-    result = run(sc, progress=progress)
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write text through a temporary file and a rename."""
+    write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_samples(path: Path, samples: dict[str, np.ndarray]) -> None:
+    """The samples dict as an ``.npz`` file (one array per signal), atomically."""
+    buf = io.BytesIO()
+    np.savez(buf, **{k: np.asarray(v) for k, v in samples.items()})
+    write_bytes_atomic(path, buf.getvalue())
+
+
+def simulate(sc: Scenario, progress: Callable | None = None) -> RunResult:
+    """Run one scenario on the plant it names."""
+    return run(sc, progress=progress)
+
+
+def scenario_text(sc: Scenario) -> str:
+    """The resolved scenario as YAML, for a recording whose source file is not known."""
+    import yaml
+
+    return "# resolved scenario (defaults filled in)\n" + yaml.safe_dump(
+        sc.model_dump(mode="json"), sort_keys=False
+    )
+
+
+def run_one(
+    sc: Scenario,
+    out_dir: Path | None,
+    progress: Callable | None = None,
+    *,
+    record: bool = False,
+    scenario_yaml: str | None = None,
+) -> dict:
+    """Run a scenario and, if ``out_dir`` is given, write its outputs under ``out_dir/<name>``.
+
+    Args:
+        sc: a validated scenario.
+        out_dir: where to write ``<name>/metrics.json``, ``scenario.json``, ``samples.npz``;
+            None writes nothing.
+        progress: optional ``callable(fraction)``.
+        record: also write ``<name>/recording.rrd`` (in this process).
+        scenario_yaml: the scenario file's text for the recording (default: the resolved
+            scenario as YAML).
+
+    Returns:
+        The metrics.json content.
+    """
+    result, metrics = _simulate_and_save(sc, out_dir, progress)
+    if record and out_dir is not None:
+        _record(out_dir / sc.name / RECORDING, result, metrics, scenario_yaml or scenario_text(sc))
+    return metrics
+
+
+def _simulate_and_save(
+    sc: Scenario, out_dir: Path | None, progress: Callable | None = None
+) -> tuple[RunResult, dict]:
+    result = simulate(sc, progress=progress)
     metrics = compute_metrics(result)
     if out_dir is not None:
         folder = out_dir / sc.name
         write_json_atomic(folder / "metrics.json", metrics)
-        (folder / "scenario.json").write_text(sc.model_dump_json(indent=2) + "\n")
-    return metrics
+        write_text_atomic(folder / "scenario.json", sc.model_dump_json(indent=2) + "\n")
+        write_samples(folder / SAMPLES, result.samples)
+    return result, metrics
+
+
+def _worker(sc: Scenario, out_dir: Path | None, keep: bool) -> tuple[RunResult | None, dict]:
+    result, metrics = _simulate_and_save(sc, out_dir)
+    return (result if keep else None), metrics
+
+
+def _record(path: Path, result: RunResult, metrics: dict, scenario_yaml: str) -> None:
+    from aafo_bench.recording import write_recording
+
+    write_recording(path, result, metrics, scenario_yaml)
+
+
+def _mp_context():
+    # fork is cheap and shares the imported modules; elsewhere use the platform's default
+    if "fork" in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context()
 
 
 def _tty_progress(name: str) -> Callable[[float], None] | None:
@@ -47,24 +145,66 @@ def _tty_progress(name: str) -> Callable[[float], None] | None:
 
 
 def run_many(
-    scenarios: list[Scenario], out_dir: Path | None, jobs: int | None = None
+    scenarios: list[Scenario],
+    out_dir: Path | None,
+    jobs: int | None = None,
+    *,
+    record: bool = False,
+    sources: list[str] | None = None,
+    recorder: Recorder | None = None,
 ) -> Iterator[tuple[int, dict]]:
-    """Yield ``(index, metrics)`` as scenarios finish (any order when run in parallel)."""
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(scenarios)))
-    if jobs == 1:
-        for i, sc in enumerate(scenarios):
-            progress = _tty_progress(sc.name)
-            metrics = run_one(sc, out_dir, progress)
-            if progress is not None:
-                sys.stderr.write("\r\033[K")
-            yield i, metrics
-        return
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(run_one, sc, out_dir): i for i, sc in enumerate(scenarios)}
-        from concurrent.futures import as_completed
+    """Yield ``(index, metrics)`` as scenarios finish (any order when run in parallel).
 
-        for fut in as_completed(futures):
-            yield futures[fut], fut.result()
+    Args:
+        scenarios: validated scenarios.
+        out_dir: output folder, or None to write nothing.
+        jobs: simulation processes (default: one per core); 1 runs them in this process.
+        record: write each scenario's ``recording.rrd`` (only with ``out_dir``).
+        sources: each scenario's YAML text, stored in its recording.
+        recorder: the writer of the recordings, if the caller started one already (it
+            stays open); by default one is started here and closed at the end.
+
+    Every recording is on disk when the iteration ends.
+    """
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(scenarios)))
+    record = record and out_dir is not None
+    own = record and recorder is None
+    if own:
+        recorder = Recorder()
+    elif not record:
+        recorder = None
+
+    def finished(i: int, result: RunResult | None, metrics: dict) -> None:
+        if recorder is not None and result is not None:
+            sc = scenarios[i]
+            text = sources[i] if sources is not None else scenario_text(sc)
+            recorder.submit(out_dir / sc.name / RECORDING, result, metrics, text)
+
+    try:
+        if jobs == 1:
+            for i, sc in enumerate(scenarios):
+                progress = _tty_progress(sc.name)
+                result, metrics = _simulate_and_save(sc, out_dir, progress)
+                if progress is not None:
+                    sys.stderr.write("\r\033[K")
+                finished(i, result, metrics)
+                yield i, metrics
+        else:
+            keep = recorder is not None
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context()) as pool:
+                futures = {
+                    pool.submit(_worker, sc, out_dir, keep): i for i, sc in enumerate(scenarios)
+                }
+                for fut in as_completed(futures):
+                    i = futures[fut]
+                    result, metrics = fut.result()
+                    finished(i, result, metrics)
+                    yield i, metrics
+        if recorder is not None:
+            recorder.finish()
+    finally:
+        if own:
+            recorder.close()
 
 
 def summary_line(k: int, n: int, metrics: dict, t0: float) -> str:

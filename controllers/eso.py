@@ -147,11 +147,7 @@ class ExtendedStateObserver:
             for _ in range(self.substeps):
                 e = angle - z1
                 dz1 = z2 + b1 * fal(e, a1, delta)
-                dz2 = (
-                    z3
-                    + (tau_a - damping * z2 - stiffness * z1) * inv_j
-                    + b2 * fal(e, a2, delta)
-                )
+                dz2 = z3 + (tau_a - damping * z2 - stiffness * z1) * inv_j + b2 * fal(e, a2, delta)
                 dz3 = b3 * fal(e, a3, delta)
                 z1 += h * dz1
                 z2 += h * dz2

@@ -227,6 +227,8 @@ def test_every_shipped_scenario_runs(tmp_path, folder):
         assert m["controller"] in LABELS, m["controller"]
         assert m["controller"].startswith(spec["controller"]["kind"].upper())
         assert m["sim_time_s"] == 0.05
+        for output in ("samples.npz", "recording.rrd"):  # recording is on by default
+            assert (tmp_path / spec["name"] / output).stat().st_size > 0, (f, output)
         parts = {spec["controller"]["kind"]}
         if spec.get("eso", {}).get("enabled"):
             parts.add("eso")

@@ -79,11 +79,21 @@ def test_pd_eso_tracks_slightly_better_than_mpc_eso(table, springs):
     assert pd < mpc < 1.5 * pd
 
 
-def test_mpc_eso_draws_no_more_current_than_pd_eso_under_heavy_springs(table):
-    """Holds, but by ~2 %, not the paper's 18.5 %: both stall the motor (docs/table2.md)."""
+def test_both_controllers_stall_the_motor_alike_under_heavy_springs(table):
+    """What the stand shows instead of the paper's -18.5 %: both controllers hold the motor
+    at its current limit through the spring phase, so their mean currents agree to a few
+    per cent (and the sign of the difference moves with rounding-level changes)."""
     mpc = table[("MPC+ESO", "heavy")]["mean_abs_current_a"]
     pd = table[("PD+ESO", "heavy")]["mean_abs_current_a"]
-    assert mpc < pd
+    assert abs(mpc - pd) < 0.05 * pd
+
+
+@pytest.mark.xfail(strict=True, reason="both controllers stall the motor (docs/table2.md)")
+def test_mpc_eso_draws_clearly_less_current_than_pd_eso_under_heavy_springs(table):
+    """The paper: 528 mA against 648 mA (-18.5 %); asked here as at least -10 %."""
+    mpc = table[("MPC+ESO", "heavy")]["mean_abs_current_a"]
+    pd = table[("PD+ESO", "heavy")]["mean_abs_current_a"]
+    assert mpc < 0.9 * pd
 
 
 @pytest.mark.xfail(

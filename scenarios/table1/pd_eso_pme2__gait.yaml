@@ -30,3 +30,5 @@ eso:
   delta_rad: 0.001
 metrics:
   settle_s: 1.1              # RMSE over the last three strides (the paper's 3-step snapshot)
+expect:                      # `aafo-bench check` gate: 1.25 x ours, 2 s.f. rounded up
+  rmse_rad: {max: 0.013}     # ours 10.1e-3 rad; paper (Table 1) 11.3e-3 rad

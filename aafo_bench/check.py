@@ -1,0 +1,215 @@
+"""``aafo-bench check``: a scenario's ``expect:`` bounds against its metrics.json.
+
+A metric is named by its key in metrics.json, or by a dotted path into a nested group,
+e.g. ``rmse_rad`` or ``timing_us.mpc.mean``. Names are checked before anything runs,
+against the metrics of a one-step probe run of the same scenario: a name that the run
+would not produce is an input error (exit 2), not a failed bound.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from aafo_bench.loader import InputError
+from aafo_bench.scenario import Bound, Scenario
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One bound of one scenario, evaluated."""
+
+    scenario: str
+    metric: str
+    bound: Bound
+    value: float
+    file: str = ""
+
+    @property
+    def passed(self) -> bool:
+        v, b = self.value, self.bound
+        if math.isnan(v):
+            return False
+        return (b.min is None or v >= b.min) and (b.max is None or v <= b.max)
+
+    @property
+    def bound_text(self) -> str:
+        return bound_text(self.bound)
+
+    @property
+    def message(self) -> str:
+        """Why the bound fails (or holds), with the value and the bound."""
+        b, v = self.bound, self.value
+        if self.passed:
+            return f"{self.metric} = {v:.6g} within {self.bound_text}"
+        if math.isnan(v):
+            return f"{self.metric} = nan violates {self.bound_text}"
+        if b.max is not None and v > b.max:
+            return f"{self.metric} = {v:.6g} is above max {b.max:g} (bound {self.bound_text})"
+        return f"{self.metric} = {v:.6g} is below min {b.min:g} (bound {self.bound_text})"
+
+
+def bound_text(b: Bound) -> str:
+    """``<= 0.008``, ``>= 1`` or ``[1, 2]``."""
+    if b.min is not None and b.max is not None:
+        return f"[{b.min:g}, {b.max:g}]"
+    if b.max is not None:
+        return f"<= {b.max:g}"
+    return f">= {b.min:g}"
+
+
+def lookup(metrics: dict[str, Any], name: str) -> float:
+    """The number at a dotted ``name`` in ``metrics``.
+
+    Raises:
+        KeyError: with a message naming the missing part and what is there instead.
+        TypeError: when the value is not a number (a string, a list or a group).
+    """
+    node: Any = metrics
+    done: list[str] = []
+    for part in name.split("."):
+        if not isinstance(node, dict):
+            where = ".".join(done)
+            raise TypeError(f"{where} is a {_kind(node)}, it has no key {part!r}")
+        if part not in node:
+            where = f" under {'.'.join(done)}" if done else ""
+            have = ", ".join(sorted(node)) or "nothing"
+            raise KeyError(f"no metric {part!r}{where} in metrics.json (there: {have})")
+        node = node[part]
+        done.append(part)
+    if isinstance(node, dict):
+        raise TypeError(
+            f"{name} is a group of metrics ({', '.join(sorted(node))}); name one of them, "
+            f"e.g. {name}.{next(iter(node), 'mean')}"
+        )
+    if isinstance(node, bool) or not isinstance(node, int | float):
+        raise TypeError(f"{name} is a {_kind(node)} ({node!r}), not a number")
+    return float(node)
+
+
+def _kind(value: Any) -> str:
+    return {str: "string", list: "list", dict: "group", bool: "boolean"}.get(
+        type(value), type(value).__name__
+    )
+
+
+def probe_metrics(sc: Scenario) -> dict[str, Any]:
+    """The metrics.json of a one-physics-step run of ``sc``: every key a full run writes."""
+    from aafo_bench.execute import simulate
+    from aafo_bench.metrics import compute_metrics
+
+    data = sc.model_dump()
+    data["duration_s"] = sc.plant.timestep_s
+    data["metrics"]["settle_s"] = 0.0
+    return compute_metrics(simulate(type(sc).model_validate(data)))
+
+
+def validate_names(scenarios: list[Scenario], files: list[Path]) -> None:
+    """Every ``expect`` name of every scenario is a number in its metrics.json.
+
+    Raises:
+        InputError: one line per bad name, naming the file and the key.
+    """
+    problems = []
+    for sc, f in zip(scenarios, files, strict=True):
+        if not sc.expect:
+            continue
+        probe = probe_metrics(sc)
+        for name in sc.expect:
+            try:
+                lookup(probe, name)
+            except (KeyError, TypeError) as exc:
+                problems.append(f"{f}: expect.{name}: {exc.args[0]}")
+    if problems:
+        raise InputError("\n".join(problems))
+
+
+def evaluate(sc: Scenario, metrics: dict[str, Any], file: Path | str = "") -> list[Outcome]:
+    """The outcome of each bound of ``sc.expect`` on ``metrics``, in the file's order."""
+    return [
+        Outcome(sc.name, name, bound, lookup(metrics, name), str(file))
+        for name, bound in sc.expect.items()
+    ]
+
+
+def format_table(outcomes: list[Outcome], unbounded: list[str] = ()) -> str:
+    """Fixed-width table: scenario, metric, bound, value, PASS/FAIL."""
+    head = ("scenario", "metric", "bound", "value", "result")
+    rows = [
+        (o.scenario, o.metric, o.bound_text, f"{o.value:.4g}", "PASS" if o.passed else "FAIL")
+        for o in outcomes
+    ]
+    rows += [(name, "-", "(no expect)", "-", "-") for name in unbounded]
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths[:-1]) + "  {}"
+    lines = [fmt.format(*head), fmt.format(*("-" * w for w in widths))]
+    lines += [fmt.format(*r) for r in rows]
+    n_fail = sum(not o.passed for o in outcomes)
+    lines.append(
+        f"\n{len(outcomes)} bound{'s' * (len(outcomes) != 1)}, {n_fail} failed"
+        + (f", {len(unbounded)} scenario(s) without bounds" if unbounded else "")
+    )
+    return "\n".join(lines)
+
+
+def junit_xml(
+    scenarios: list[Scenario],
+    outcomes: list[Outcome],
+    files: list[Path],
+    wall_times: dict[str, float],
+) -> str:
+    """JUnit XML: one testsuite per scenario, one testcase per bound."""
+    by_scenario: dict[str, list[Outcome]] = {sc.name: [] for sc in scenarios}
+    for o in outcomes:
+        by_scenario[o.scenario].append(o)
+    n_fail = sum(not o.passed for o in outcomes)
+    total_time = sum(wall_times.values())
+    root = ET.Element(
+        "testsuites",
+        name="aafo-bench check",
+        tests=str(len(outcomes)),
+        failures=str(n_fail),
+        errors="0",
+        time=f"{total_time:.3f}",
+    )
+    for sc, f in zip(scenarios, files, strict=True):
+        cases = by_scenario[sc.name]
+        t = wall_times.get(sc.name, 0.0)
+        suite = ET.SubElement(
+            root,
+            "testsuite",
+            name=sc.name,
+            tests=str(len(cases)),
+            failures=str(sum(not o.passed for o in cases)),
+            errors="0",
+            skipped="0",
+            time=f"{t:.3f}",
+            file=str(f),
+        )
+        props = ET.SubElement(suite, "properties")
+        for key, value in (
+            ("file", str(f)),
+            ("controller", sc.controller_label),
+            ("disturbance", sc.disturbance.kind),
+            ("duration_s", f"{sc.duration_s:g}"),
+        ):
+            ET.SubElement(props, "property", name=key, value=value)
+        for o in cases:
+            case = ET.SubElement(
+                suite,
+                "testcase",
+                classname=sc.name,
+                name=f"{o.metric} {o.bound_text}",
+                time=f"{t / max(len(cases), 1):.3f}",
+                file=str(f),
+            )
+            if not o.passed:
+                fail = ET.SubElement(case, "failure", message=o.message, type="BoundViolated")
+                fail.text = f"{sc.name} ({f}): {o.message}"
+            else:
+                ET.SubElement(case, "system-out").text = o.message
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, "unicode") + "\n"

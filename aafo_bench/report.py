@@ -1,0 +1,258 @@
+"""``aafo-bench report``: figures like the paper's Figs. 7 and 10, and tables as markdown.
+
+A run folder (``DIR/<name>``) holds ``metrics.json`` and ``samples.npz``; ``report`` draws
+one PNG per run from them (no recording needed): reference against actual angle, the
+tracking error, the ESO's estimated disturbance against the true one, and the motor
+current where the run has one (else the actuator torque). When the runs given hold every
+cell of a paper table, it also writes ``<table>.md`` with ours, the paper's and the ratio.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from aafo_bench.loader import InputError
+
+FIGSIZE_IN = (8.0, 10.0)
+UNITS = {"_rad": (1e3, "1e-3 rad"), "_a": (1.0, "A"), "_nm": (1.0, "N m")}  # suffix: scale, unit
+DPI = 100
+
+
+def find_runs(paths: list[Path]) -> list[Path]:
+    """Run folders among ``paths``: each a run (holds metrics.json) or a folder of runs.
+
+    Raises:
+        InputError: a path that does not exist, holds no run, or a run without samples.npz.
+    """
+    runs: list[Path] = []
+    problems: list[str] = []
+    for p in paths:
+        if (p / "metrics.json").is_file():
+            found = [p]
+        elif p.is_dir():
+            found = sorted(d for d in p.iterdir() if (d / "metrics.json").is_file())
+            if not found:
+                problems.append(f"{p}: holds no run (no metrics.json in it or its subfolders)")
+        elif p.exists():
+            problems.append(f"{p}: not a run folder (expected DIR/<name> with metrics.json)")
+            found = []
+        else:
+            problems.append(f"{p}: no such folder")
+            found = []
+        for run in found:
+            if not (run / "samples.npz").is_file():
+                problems.append(
+                    f"{run}: no samples.npz (written by `aafo-bench run` since recordings "
+                    "were added; run the scenario again)"
+                )
+            elif run not in runs:
+                runs.append(run)
+    if problems:
+        raise InputError("\n".join(problems))
+    return runs
+
+
+def load_run(run: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """``metrics.json`` and ``samples.npz`` of a run folder."""
+    try:
+        metrics = json.loads((run / "metrics.json").read_text(encoding="utf-8"))
+        with np.load(run / "samples.npz") as npz:
+            samples = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{run}: cannot read the run: {exc}") from None
+    missing = {"t", "ref", "angle"} - set(samples)
+    if missing:
+        raise InputError(f"{run}/samples.npz: no {', '.join(sorted(missing))} signal")
+    return metrics, samples
+
+
+def figure(metrics: dict[str, Any], samples: dict[str, np.ndarray]):
+    """A 4x1 panel figure of a run (a ``matplotlib.figure.Figure``, no pyplot state)."""
+    from matplotlib.figure import Figure
+
+    s = samples
+    t = s["t"]
+    fig = Figure(figsize=FIGSIZE_IN, dpi=DPI, layout="constrained")
+    ax = fig.subplots(4, 1, sharex=True)
+    window = metrics.get("rmse_window_s", [t[0], t[-1]])
+    rmse = metrics.get("rmse_rad", float("nan"))
+
+    ax[0].plot(t, s["ref"], color="0.2", lw=1.2, ls="--", label="reference")
+    ax[0].plot(t, s["angle"], color="tab:blue", lw=1.0, label="actual")
+    ax[0].set_ylabel("ankle angle [rad]")
+    ax[0].legend(loc="upper right", fontsize=8)
+
+    err = (s["ref"] - s["angle"]) * 1e3
+    ax[1].plot(t, err, color="tab:red", lw=0.9)
+    ax[1].axhline(0.0, color="0.5", lw=0.5)
+    ax[1].set_ylabel("tracking error\nref - actual [1e-3 rad]")
+    ax[1].text(
+        0.01,
+        0.95,
+        f"RMSE {rmse * 1e3:.3g}e-3 rad over [{window[0]:g}, {window[1]:g}] s (shaded)",
+        transform=ax[1].transAxes,
+        va="top",
+        fontsize=8,
+        bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.9},
+    )
+
+    if "tau_dist" in s:
+        ax[2].plot(t, s["tau_dist"], color="0.2", lw=1.2, ls="--", label="true tau_dist")
+    if "u_d" in s:
+        has_eso = "eso" in metrics.get("timing_us", {})
+        label = "estimated u_d (ESO)" if has_eso else "u_d (no ESO: 0)"
+        ax[2].plot(t, s["u_d"], color="tab:green", lw=1.0, label=label)
+    ax[2].set_ylabel("disturbance [N m]")
+    ax[2].legend(loc="upper right", fontsize=8)
+
+    if "motor_current_a" in s:
+        ax[3].plot(t, s["motor_current_a"], color="tab:purple", lw=0.9, label="motor current")
+        ax[3].set_ylabel("motor current [A]")
+    else:
+        if "tau_a" in s:
+            ax[3].plot(t, s["tau_a"], color="tab:purple", lw=0.9, label="actuator tau_a = u - u_d")
+        if "u" in s:
+            ax[3].plot(t, s["u"], color="tab:orange", lw=0.8, alpha=0.8, label="controller u")
+        ax[3].set_ylabel("torque [N m]")
+    ax[3].legend(loc="upper right", fontsize=8)
+    ax[3].set_xlabel("simulated time [s]")
+
+    for a in ax:
+        a.axvspan(window[0], window[1], color="0.92", zorder=0)
+        a.grid(True, lw=0.3)
+        a.set_xlim(t[0], t[-1])
+    what = "springs" if metrics.get("plant") == "stand" else "disturbance"
+    fig.suptitle(
+        f"{metrics.get('scenario', '?')}: {metrics.get('controller', '?')}, "
+        f"{metrics.get('disturbance', '?')} {what} - RMSE {rmse * 1e3:.3g}e-3 rad"
+    )
+    return fig
+
+
+def write_figure(run: Path, out: Path) -> Path:
+    """Draw ``run`` into ``out/<name>.png`` (atomically) and return the path."""
+    import io
+
+    from aafo_bench.execute import write_bytes_atomic
+
+    metrics, samples = load_run(run)
+    fig = figure(metrics, samples)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    path = out / f"{metrics.get('scenario', run.name)}.png"
+    write_bytes_atomic(path, buf.getvalue())
+    return path
+
+
+def _cell_text(v: float) -> str:
+    """Three significant figures, keeping trailing zeros (0.800, 9.74, 336)."""
+    if not np.isfinite(v):
+        return str(v)
+    if v == 0:
+        return "0"
+    digits = max(0, 2 - int(np.floor(np.log10(abs(v)))))
+    return f"{v:.{digits}f}"
+
+
+def format_markdown(
+    table_rows: list[dict], t_rows: list[dict] | None = None, table: str = "table1"
+) -> str:
+    """A paper table's comparison as markdown: rows controllers, columns disturbances.
+
+    Args:
+        table_rows: rows as ``reproduce.rows`` makes them (controller, disturbance, metric,
+            ours, paper, ratio).
+        t_rows: optional per-call timing rows as ``reproduce.timing_rows`` makes them.
+        table: the table's name, for the heading.
+    """
+    lines = [f"# {table}: ours / paper (ratio)", ""]
+    for metric in dict.fromkeys(r["metric"] for r in table_rows):
+        rows = [r for r in table_rows if r["metric"] == metric]
+        controllers = list(dict.fromkeys(r["controller"] for r in rows))
+        disturbances = list(dict.fromkeys(r["disturbance"] for r in rows))
+        cell = {(r["controller"], r["disturbance"]): r for r in rows}
+        scale, unit = next((u for suffix, u in UNITS.items() if metric.endswith(suffix)), (1.0, ""))
+        lines.append(f"`{metric}`" + (f" in {unit}" if unit else "") + ", ours / paper (ratio)")
+        lines.append("")
+        lines.append("| controller | " + " | ".join(disturbances) + " |")
+        lines.append("|---" * (len(disturbances) + 1) + "|")
+        for c in controllers:
+            texts = []
+            for d in disturbances:
+                r = cell.get((c, d))
+                texts.append(
+                    "-"
+                    if r is None
+                    else f"{_cell_text(r['ours'] * scale)} / {_cell_text(r['paper'] * scale)} "
+                    f"({r['ratio']:.2f})"
+                )
+            lines.append(f"| {c} | " + " | ".join(texts) + " |")
+        lines.append("")
+    if t_rows:
+        lines.append("Per-call computation time [us], ours (this machine, Python) / paper (C++)")
+        lines.append("")
+        lines.append("| part | mean | std | max |")
+        lines.append("|---|---|---|---|")
+        for r in t_rows:
+            lines.append(
+                f"| {r['part']} | {r['ours_mean']:.2f} / {r['paper_mean']:.2f} "
+                f"| {r['ours_std']:.2f} / {r['paper_std']:.2f} "
+                f"| {r['ours_max']:.1f} / {r['paper_max']:.1f} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def complete_tables(results: list[dict]) -> dict[str, list[dict]]:
+    """For each paper table whose every cell has exactly one run in ``results``, its runs.
+
+    Returns:
+        table name -> the metrics of its cells; tables with a missing or doubled cell are left
+        out (see ``table_problems`` for why).
+    """
+    return {t: runs for t, (runs, why) in _tables(results).items() if not why}
+
+
+def table_problems(results: list[dict]) -> dict[str, str]:
+    """Why a table that has some of its cells in ``results`` is not complete."""
+    return {t: why for t, (runs, why) in _tables(results).items() if why and runs}
+
+
+def _tables(results: list[dict]) -> dict[str, tuple[list[dict], str]]:
+    from aafo_bench.reproduce import TABLES
+
+    out = {}
+    for table, spec in TABLES.items():
+        cells = [(c, d) for c in spec.get("controllers", ()) for d in spec.get("disturbances", ())]
+        by_cell: dict[tuple[str, str], list[dict]] = {}
+        for m in results:
+            key = (m.get("controller"), m.get("disturbance"))
+            if key in cells:
+                by_cell.setdefault(key, []).append(m)
+        missing = [f"{c} / {d}" for c, d in cells if (c, d) not in by_cell]
+        doubled = [f"{c} / {d}" for (c, d), ms in by_cell.items() if len(ms) > 1]
+        why = ""
+        if missing:
+            why = f"{len(missing)} of {len(cells)} cells missing (e.g. {missing[0]})"
+        elif doubled:
+            why = f"cells with more than one run: {', '.join(doubled)}"
+        out[table] = ([ms[0] for ms in by_cell.values()], why)
+    return out
+
+
+def write_tables(results: list[dict], out: Path) -> list[Path]:
+    """Write ``out/<table>.md`` for every complete paper table among ``results``."""
+    from aafo_bench.execute import write_text_atomic
+    from aafo_bench.reproduce import rows, timing_rows
+
+    written = []
+    for table, runs in complete_tables(results).items():
+        text = format_markdown(rows(table, runs), timing_rows(runs), table)
+        path = out / f"{table}.md"
+        write_text_atomic(path, text)
+        written.append(path)
+    return written
