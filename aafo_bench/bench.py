@@ -1,10 +1,13 @@
 """``aafo-bench bench``: what the controllers and the co-simulation cost on this machine.
 
-A benchmark, not a test: it measures and reports; nothing here asserts a time.
+A benchmark, not a test: it measures and reports; nothing here asserts a time. Per-call
+timings run with Python's garbage collector paused, as a real-time control thread would;
+the ``timing_us`` of ordinary runs (metrics.json) keep it on.
 """
 
 from __future__ import annotations
 
+import gc
 import os
 import platform
 import time
@@ -64,15 +67,19 @@ def time_mpc(sc, stages, backend: str, repeat: int = 3) -> dict[str, float]:
     """Per-solve wall time [us] of the paper's MPC (initial horizon + 50 iterations)."""
     cfg = sc.controller.model_copy(update={"backend": backend})
     mpc = build_mpc(cfg, nominal_params(sc))
-    for st in stages[:20]:  # warm-up (and numba's first call)
+    for st in stages:  # warm-up: numba's first calls, caches
         mpc.step(st.angle, st.velocity, st.ref, st.u_d)
     perf = time.perf_counter_ns
     out = []
-    for _ in range(repeat):
-        for st in stages:
-            t0 = perf()
-            mpc.step(st.angle, st.velocity, st.ref, st.u_d)
-            out.append(perf() - t0)
+    gc.disable()  # a real-time thread would not collect garbage mid-cycle
+    try:
+        for _ in range(repeat):
+            for st in stages:
+                t0 = perf()
+                mpc.step(st.angle, st.velocity, st.ref, st.u_d)
+                out.append(perf() - t0)
+    finally:
+        gc.enable()
     return _stats(np.asarray(out) / 1e3)
 
 
@@ -113,6 +120,7 @@ def time_eso_pd(sc, n: int = 20000) -> tuple[dict, dict]:
     angles = rng.normal(0, 0.01, n).tolist()
     perf = time.perf_counter_ns
     t_eso, t_pd = [], []
+    gc.disable()
     for a in angles:
         t0 = perf()
         eso.update(a, 1.0)
@@ -121,6 +129,7 @@ def time_eso_pd(sc, n: int = 20000) -> tuple[dict, dict]:
         t2 = perf()
         t_eso.append(t1 - t0)
         t_pd.append(t2 - t1)
+    gc.enable()
     return _stats(np.asarray(t_eso) / 1e3), _stats(np.asarray(t_pd) / 1e3)
 
 

@@ -201,6 +201,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="output folder (default: reports)",
     )
     p_report.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+    p_bench = sub.add_parser(
+        "bench",
+        help="measure controller and co-simulation speed on this machine",
+        description="A benchmark, not a test. Measures per-solve MPC time (the paper's "
+        "solver, N 5, M 3, 50 iterations, on the states of a Table 1 run; compiled kernel and "
+        "Python reference), per-update ESO and PD time, the paper solver's optimality gap "
+        "against the exact solver, the co-simulation wall time of a Table 1 and a Table 2 "
+        "scenario over bare MuJoCo stepping of the same model, and the time to regenerate "
+        "Table 1 and Table 2 on every core. Prints them beside the paper's C++ figures.",
+    )
+    p_bench.add_argument(
+        "--json", type=Path, default=None, metavar="FILE", help="write the measurements to FILE"
+    )
+    p_bench.add_argument(
+        "--quick", action="store_true", help="fewer samples, no table regeneration (a smoke run)"
+    )
     return parser
 
 
@@ -418,12 +435,26 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from aafo_bench.bench import format_bench, run_bench
+    from aafo_bench.execute import write_json_atomic
+
+    if args.json is not None and args.json.is_dir():
+        raise InputError(f"--json: {args.json} is a folder")
+    result = run_bench(quick=args.quick)
+    print(format_bench(result))
+    if args.json is not None:
+        write_json_atomic(args.json, result)
+    return 0
+
+
 COMMANDS = {
     "run": cmd_run,
     "reproduce": cmd_reproduce,
     "check": cmd_check,
     "view": cmd_view,
     "report": cmd_report,
+    "bench": cmd_bench,
 }
 
 

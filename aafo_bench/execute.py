@@ -192,9 +192,9 @@ def run_many(
         else:
             keep = recorder is not None
             with ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context()) as pool:
-                futures = {
-                    pool.submit(_worker, sc, out_dir, keep): i for i, sc in enumerate(scenarios)
-                }
+                # Longest first, so no core idles at the end (results keep their index).
+                order = sorted(range(len(scenarios)), key=lambda i: -_cost(scenarios[i]))
+                futures = {pool.submit(_worker, scenarios[i], out_dir, keep): i for i in order}
                 for fut in as_completed(futures):
                     i = futures[fut]
                     result, metrics = fut.result()
@@ -205,6 +205,13 @@ def run_many(
     finally:
         if own:
             recorder.close()
+
+
+def _cost(sc: Scenario) -> float:
+    """A rough relative cost of a run: Python ticks plus weighted physics steps."""
+    steps = sc.duration_s / sc.plant.timestep_s
+    ticks = sc.duration_s * max(sc.eso.rate_hz if sc.eso.enabled else 0.0, 1000.0)
+    return ticks * 10.0 + steps * (8.0 if sc.plant.kind == "stand" else 1.0)
 
 
 def summary_line(k: int, n: int, metrics: dict, t0: float) -> str:

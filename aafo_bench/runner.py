@@ -121,10 +121,11 @@ def run(sc: Scenario, progress=None) -> RunResult:
     n_total = round(sc.duration_s / dt)
     p_ctl = sc.ticks(sc.controller.rate_hz)
     p_eso = sc.ticks(sc.eso.rate_hz) if ctl.eso is not None else 0
-    p_dist = sc.ticks(sc.metrics.disturbance_hz)
+    p_dist = sc.ticks(sc.metrics.disturbance_hz) if plant.uses_disturbance_ticks else 0
     p_smp = sc.ticks(sc.metrics.sample_hz)
     p_frm = sc.ticks(sc.metrics.frame_hz)
     periods = [p for p in (p_ctl, p_eso, p_dist, p_smp, p_frm) if p > 0]
+    p_dist = p_dist or n_total + 1  # a plant that applies its own disturbance: tick 0 only
 
     wall0 = time.perf_counter()
     # Everything that is a known function of time is evaluated once, vectorised.
@@ -244,6 +245,7 @@ class AnkleSim:
     """
 
     signals: tuple[str, ...] = ()
+    uses_disturbance_ticks = True
 
     def __init__(self, sc: Scenario, true: AnkleParams, disturbance) -> None:
         self.model = ankle_model(true, sc.plant.timestep_s)

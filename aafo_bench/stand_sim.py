@@ -50,6 +50,8 @@ class StandSim:
         "closure_error_m",
     )
 
+    uses_disturbance_ticks = False  # MuJoCo applies the springs itself
+
     def __init__(self, sc: Scenario, true: AnkleParams, reference) -> None:
         p = sc.plant
         self._ref = reference if p.sea_kinematics_angle == "reference" else None

@@ -29,3 +29,8 @@ eso:
   omega0_rad_s: 100.0
 metrics:
   settle_s: 3.3              # RMSE and currents over the second stride
+  sample_hz: 500.0           # the device logs at 100 Hz; 500 Hz resolves the 3.3 s stride
+expect:                      # regression gates at 1.25x ours
+  rmse_rad: {max: 0.16}        # ours 0.1257, paper 0.1055
+  mean_abs_current_a: {max: 2.3}  # ours 1.814 A, paper 0.648 A
+  max_closure_error_m: {max: 1.0e-4}   # the four-bar stays closed

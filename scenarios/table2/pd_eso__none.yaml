@@ -29,3 +29,8 @@ eso:
   omega0_rad_s: 100.0
 metrics:
   settle_s: 3.3              # RMSE and currents over the second stride
+  sample_hz: 500.0           # the device logs at 100 Hz; 500 Hz resolves the 3.3 s stride
+expect:                      # regression gates at 1.25x ours
+  rmse_rad: {max: 0.076}        # ours 0.0603, paper 0.0706
+  mean_abs_current_a: {max: 0.47}  # ours 0.374 A, paper 0.467 A
+  max_closure_error_m: {max: 1.0e-4}   # the four-bar stays closed
