@@ -82,7 +82,8 @@ class DnSeaGeometry:
         working_range: ankle angles [rad] where eq. 7 is evaluated; the loop closes for
             -0.464..0.441 rad and the transmission degrades towards both toggle positions,
             so the map is clamped a little inside them. The paper's scaled gait spans
-            -0.40..0.17 rad.
+            -0.427..0.143 rad: its deepest 7 mrad of plantarflexion see the map held at its
+            -0.42 rad value (a 0.5 % change of the penalty's ratio there).
     """
 
     crank: float = 0.030

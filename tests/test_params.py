@@ -55,9 +55,16 @@ def test_pd_settling_agrees_with_the_second_order_estimate():
     assert _step_settling("pd") == pytest.approx(analytic, abs=2e-3)  # 1 kHz sampling
 
 
+def _gait_range() -> tuple[float, float]:
+    from aafo_bench.gait import GaitReference
+
+    a = GaitReference.winter(1.1, 10, 0.57, 1.35).angle(np.linspace(0.0, 1.1, 20001))
+    return float(a.min()), float(a.max())
+
+
 def test_u_m_max_leaves_the_gait_peak_unpenalised():
     """u_m_max >= 54 N m times the largest ratio over the gait's range (params.py)."""
-    theta = np.linspace(-0.40, 0.17, 200)
+    theta = np.linspace(*_gait_range(), 200)
     peak_ankle = 1.35 * 40.0
     assert U_M_MAX_NM >= peak_ankle * np.abs(DNSEA.torque_map().ratio(theta)).max()
 
@@ -74,4 +81,6 @@ def test_four_bar_is_a_grashof_crank_rocker_with_normal_crank_at_neutral():
 
 def test_gait_range_fits_inside_the_working_range():
     lo, hi = DNSEA.working_range
-    assert lo <= -0.40 and hi >= 0.17
+    g_lo, g_hi = _gait_range()
+    assert hi >= g_hi
+    assert lo <= g_lo + 0.01  # the deepest 7 mrad of plantarflexion are clamped (params.py)
