@@ -221,6 +221,12 @@ def summary_line(k: int, n: int, metrics: dict, t0: float) -> str:
     return (
         f"[{k:>{len(str(n))}}/{n}] {metrics['scenario']:<34} {metrics['controller']:<13} "
         f"{metrics['disturbance']:<6} rmse {metrics['rmse_rad']:.3e} rad  "
-        f"max {metrics['max_abs_error_rad']:.3e} rad  {metrics['wall_time_s']:5.1f} s"
+        f"max {metrics['max_abs_error_rad']:.3e} rad  "
+        + (
+            f"|i| {1e3 * metrics['mean_abs_current_a']:4.0f} mA  "
+            if "mean_abs_current_a" in metrics
+            else ""
+        )
+        + f"{metrics['wall_time_s']:5.1f} s"
         + (f"  (eta {eta:4.0f} s)" if k < n else "")
     )
