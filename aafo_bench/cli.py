@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import shlex
 import subprocess
 import sys
@@ -264,6 +265,15 @@ def _check_outputs(args) -> None:
     out = getattr(args, "out", None)
     if out is not None and out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: exists and is not a folder")
+    if out is not None and not out.exists():
+        ancestor = out.parent
+        while not ancestor.exists() and ancestor != ancestor.parent:
+            ancestor = ancestor.parent
+        if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
+            raise InputError(f"--out {out}: cannot create a folder under {ancestor}")
+    jobs = getattr(args, "jobs", None)
+    if jobs is not None and jobs < 1:
+        raise InputError(f"--jobs: must be at least 1 (got {jobs})")
     for flag in ("json", "markdown", "junit"):
         path = getattr(args, flag, None)
         if path is not None and path.is_dir():

@@ -166,11 +166,17 @@ def run(sc: Scenario, progress=None) -> RunResult:
     perf = time.perf_counter_ns
     measure, apply, disturb, step = plant.measure, plant.apply, plant.disturb, plant.step
     tick = 0
+    # Sensor noise is drawn once per measurement tick (the ESO/controller grid), so neither
+    # the recording rates nor anything else changes what the controllers see.
+    n_meas = n_total // p_apply + 1
+    noise_draws = (noise * rng.standard_normal(n_meas)).tolist() if noise > 0.0 else None
+    angle = velocity = 0.0
     while True:
         t = tick * dt
-        angle, velocity = measure(t)
-        if noise > 0.0:
-            angle += noise * float(rng.standard_normal())
+        if tick % p_apply == 0:
+            angle, velocity = measure(t)
+            if noise_draws is not None:
+                angle += noise_draws[tick // p_apply]
         if p_eso and tick % p_eso == 0 and tick > 0:
             t0 = perf()
             u_d = ctl.eso.update(angle, tau_sum / p_eso)
@@ -194,7 +200,7 @@ def run(sc: Scenario, progress=None) -> RunResult:
             r = rec
             r["t"][i_smp] = t
             r["ref"][i_smp] = ref_smp[i_smp]
-            r["angle"][i_smp] = angle
+            r["angle"][i_smp] = plant.observe()  # the sensor, without noise or side effects
             r["velocity"][i_smp] = velocity
             r["u"][i_smp] = u
             r["u_d"][i_smp] = u_d
@@ -262,6 +268,9 @@ class AnkleSim:
 
     def measure(self, t: float) -> tuple[float, float]:
         return float(self._qpos[0]), float(self._qvel[0])
+
+    def observe(self) -> float:
+        return float(self._qpos[0])
 
     def prepare(self, times: np.ndarray, apply_times: np.ndarray, apply_period: int) -> None:
         """The disturbance at every disturbance tick [N m] (zero-order hold between)."""

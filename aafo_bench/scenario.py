@@ -45,8 +45,8 @@ class AnklePlantConfig(_Model):
 
     kind: Literal["ankle"] = "ankle"
     variant: Literal["nominal", "pme1", "pme2"] = "nominal"
-    timestep_s: PosFloat = 1e-4
-    inertia_kg_m2: PosFloat = NOMINAL_ANKLE.inertia
+    timestep_s: Annotated[_Number, Field(ge=1e-7, le=0.01)] = 1e-4
+    inertia_kg_m2: Annotated[_Number, Field(ge=1e-6, le=100.0)] = NOMINAL_ANKLE.inertia
     damping_nms_per_rad: NonNegFloat = NOMINAL_ANKLE.damping
     stiffness_nm_per_rad: NonNegFloat = NOMINAL_ANKLE.stiffness
 
@@ -58,7 +58,7 @@ class StandPlantConfig(AnklePlantConfig):
     """
 
     kind: Literal["stand"] = "stand"
-    timestep_s: PosFloat = 5e-5
+    timestep_s: Annotated[_Number, Field(ge=1e-7, le=0.01)] = 5e-5
     springs: Literal["none", "light", "medium", "heavy"] = "none"
     motor_delay_s: NonNegFloat = MOTOR.delay
     current_limit_a: PosFloat = MOTOR.current_limit
@@ -182,6 +182,11 @@ class MPCConfig(_Model):
 
     @model_validator(mode="after")
     def _horizons(self) -> MPCConfig:
+        if self.solver == "exact" and self.penalty_power != 1:
+            raise ValueError(
+                "solver = 'exact' handles penalty_power 1 only (the penalty "
+                f"weighted once, D3); got penalty_power = {self.penalty_power}"
+            )
         if self.horizon_m > self.horizon_n:
             raise ValueError(
                 f"horizon_m ({self.horizon_m}) must not exceed horizon_n ({self.horizon_n})"
@@ -228,7 +233,9 @@ MetricName = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z0-9
 class Scenario(_Model):
     """One run of the bench."""
 
-    name: Annotated[str, Field(min_length=1, max_length=120, pattern=r"^[A-Za-z0-9_.-]+$")]
+    name: Annotated[
+        str, Field(min_length=1, max_length=120, pattern=r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$")
+    ]
     description: str = ""
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     duration_s: PosFloat
@@ -245,6 +252,12 @@ class Scenario(_Model):
     @model_validator(mode="after")
     def _rates(self) -> Scenario:
         dt = self.plant.timestep_s
+        steps = self.duration_s / dt
+        if steps > 2e8:
+            raise ValueError(
+                f"duration_s = {self.duration_s:g} s at plant.timestep_s = {dt:g} s is "
+                f"{steps:.3g} physics steps; the bench takes at most 2e8 per run"
+            )
         rates = {
             "controller.rate_hz": self.controller.rate_hz,
             "metrics.sample_hz": self.metrics.sample_hz,

@@ -69,7 +69,6 @@ class StandSim:
         self.motor_res = 2 * math.pi / STAND.motor_encoder_cpr
         m, d = self.model, self.data
         self._act = m.actuator(MOTOR_ACT).id
-        self._act_adr = int(m.actuator_actadr[self._act])
         self._qpos = d.joint(ANKLE).qpos
         self._qvel = d.joint(ANKLE).qvel
         self._ctrl = d.actuator(MOTOR_ACT).ctrl
@@ -87,7 +86,7 @@ class StandSim:
         self._vel_window = 1e-3  # [s] backward difference of the ankle encoder
         self._prev = (0.0, -1.0)
         self._vel = 0.0
-        self._spring = np.zeros(2)
+        self._spring = [0.0, 0.0]
 
     def _encoder(self, angle: float, res: float) -> float:
         return round(angle / res) * res if self.quantize else angle
@@ -111,8 +110,16 @@ class StandSim:
         self._prev = (self._encoder(angle, self.ankle_res), 0.0)
         self._vel = 0.0
 
+    def observe(self) -> float:
+        """The ankle encoder's angle now [rad], without side effects (for recording)."""
+        return self._encoder(float(self._qpos[0]), self.ankle_res)
+
     def measure(self, t: float) -> tuple[float, float]:
-        """Ankle encoder angle [rad] and its backward difference over >= 1 ms [rad/s]."""
+        """Ankle encoder angle [rad] and its backward difference over >= 1 ms [rad/s].
+
+        Called on the controllers' measurement grid only, so the difference's window does
+        not depend on the recording rates.
+        """
         angle = self._encoder(float(self._qpos[0]), self.ankle_res)
         a0, t0 = self._prev
         if t - t0 >= self._vel_window - 1e-12:

@@ -28,7 +28,9 @@
         <geom name="shank_geom" type="capsule" fromto="0 0 0.04 0 0 0.30" size="0.03" rgba="0.85 0.75 0.6 1"/>
         <!-- The foot bed turns on the ankle hinge. Its rocker (link c) is the arm to rocker_tip. -->
         <body name="foot_bed">
-          <joint name="ankle" type="hinge" axis="0 -1 0" range="-0.6 0.174"/>
+          <!-- A stiff stop: 2 ms limit time constant (MuJoCo's default 20 ms lets ~30 N m push
+               the foot ~40 mrad past it). -->
+          <joint name="ankle" type="hinge" axis="0 -1 0" range="-0.6 0.174" solreflimit="0.002 1"/>
           <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
           <geom name="foot_bed_plate" type="box" pos="0.05 0 -0.035" size="0.12 0.045 0.008" rgba="0.3 0.5 0.8 1"/>
           <geom name="rocker_geom" type="capsule" fromto="0 -0.05 0 -0.07 -0.05 0" size="0.006" rgba="0.9 0.4 0.2 1"/>

@@ -121,6 +121,17 @@ BAD = [  # id, edit of pd_eso__gait.yaml, what the one message must contain, ext
     ("duration-neg", None, ["--duration", "-1"], ["--duration", "-1"]),
     ("duration-inf", None, ["--duration", "inf"], ["--duration", "inf"]),
     ("missing-file", "missing", [F, "no such file"], []),
+    ("name-dotdot", {"name": ".."}, [F, "name", "'..'"], []),
+    ("too-many-steps", {"duration_s": 1e9}, [F, "duration_s", "physics steps"], []),
+    ("tiny-inertia", {"plant.inertia_kg_m2": 1e-300}, [F, "plant.inertia_kg_m2", "1e-300"], []),
+    ("tiny-timestep", {"plant.timestep_s": 1e-300}, [F, "plant.timestep_s", "1e-300"], []),
+    (
+        "exact-power2",
+        {"controller": {"kind": "mpc", "solver": "exact", "penalty_power": 2}},
+        [F, "controller.solver", "penalty_power = 2"],
+        [],
+    ),
+    ("jobs-zero", None, ["--jobs", "0"], ["--jobs", "0"]),
 ]
 
 
@@ -186,6 +197,14 @@ def test_out_that_is_a_file(tmp_path, capsys):
     rc, _, err = run_main(capsys, "run", str(path), "--out", str(tmp_path / "out"))
     assert rc == 2 and "Traceback" not in err and "--out" in err
     assert (tmp_path / "out").read_text() == "keep me\n"
+
+
+def test_out_below_a_file(tmp_path, capsys):
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    path = write_scenario(tmp_path / "s.yaml")
+    rc, out, err = run_main(capsys, "run", str(path), "--out", str(blocker / "sub"))
+    assert_rejected(rc, out, err, ["--out", "cannot create"], blocker / "sub", path)
 
 
 def test_yaml11_quirks(tmp_path):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.optimize import minimize
 
 from aafo_bench.controllers_factory import build_mpc
 from aafo_bench.params import NOMINAL_ANKLE
@@ -118,23 +117,22 @@ def test_newton_raphson_step_with_the_corrected_sign_lowers_the_cost():
 
 
 def test_paper_solver_gets_near_but_not_to_the_optimum():
-    """The optimality gap the paper's solver leaves, against scipy on the same cost."""
+    """The optimality gap the paper's solver leaves, against the exact solver from the same
+    initial guess (itself checked against scipy in test_mpc_kernel.py)."""
+    from controllers.mpc_exact import ExactSolver
+
     rng = np.random.default_rng(3)
+    exact = ExactSolver()
     ratios = []
-    for _ in range(30):
+    for _ in range(60):
         st = _random_stage(rng)
         u0 = initial_horizon(PROBLEM.plant, st.angle, st.velocity, st.ref, 3, 0.65)
-        res = MPC.solver.solve(PROBLEM, st, u0)
-        best = minimize(
-            PROBLEM.cost,
-            res.u,
-            args=(st,),
-            method="Nelder-Mead",
-            options={"xatol": 1e-9, "fatol": 1e-15, "maxiter": 20000},
-        )
-        assert best.fun <= res.cost * (1 + 1e-9)
-        ratios.append(res.cost / best.fun)
-    assert np.median(ratios) >= 1.0
+        paper = MPC.solver.solve(PROBLEM, st, u0)
+        best = exact.solve(PROBLEM, st, u0)
+        assert best.cost <= paper.cost * (1 + 1e-12)
+        ratios.append(paper.cost / best.cost)
+    # Near: a few tens of per cent above the optimum in the median; not to: clearly above.
+    assert 1.05 < np.median(ratios) < 3.0, np.median(ratios)
 
 
 def test_problem_rejects_a_control_horizon_longer_than_the_prediction():

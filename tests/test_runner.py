@@ -64,5 +64,10 @@ def test_another_seed_changes_the_noisy_run():
 
 
 def test_run_starts_on_the_reference():
+    """Initial state against an independent evaluation of the gait fit at t = 0."""
+    from aafo_bench.gait import GaitReference
+
     res = run(_scenario(sensors={"angle_noise_rad": 0.0}))
-    assert res.samples["angle"][0] == res.samples["ref"][0]
+    g = GaitReference.winter(1.1, 10, 0.57, 1.35)
+    assert res.samples["angle"][0] == pytest.approx(float(g.angle(0.0)), abs=1e-12)
+    assert res.samples["velocity"][0] == pytest.approx(float(g.velocity(0.0)), abs=1e-9)

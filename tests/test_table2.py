@@ -34,10 +34,28 @@ def test_peak_spring_torque_within_10_percent(table, ctl, springs):
 
 
 @pytest.mark.parametrize("ctl", CONTROLLERS)
-def test_dorsiflexion_is_limited_to_about_0p174_rad_undisturbed(table, ctl):
+def test_undisturbed_gait_stays_below_the_dorsiflexion_limit(table, ctl):
+    """Our 3.3 s reference peaks at 0.143 rad; with the lag it overshoots to ~0.16 rad."""
     got = table[(ctl, "none")]["max_angle_rad"]
-    assert got <= DORSIFLEXION_LIMIT_RAD + 1e-3  # the stop holds
-    assert got == pytest.approx(DORSIFLEXION_LIMIT_RAD, rel=0.10)
+    assert 0.143 < got <= DORSIFLEXION_LIMIT_RAD + 1e-3
+
+
+def test_dorsiflexion_is_limited_to_0p174_rad():
+    """Asked for 0.3 rad, the undisturbed stand stops at the paper's 0.174 rad."""
+    from aafo_bench.runner import run
+    from aafo_bench.scenario import Scenario
+
+    sc = Scenario(
+        name="stop",
+        duration_s=0.8,
+        plant={"kind": "stand"},
+        reference={"kind": "step", "amplitude_rad": 0.3, "time_s": 0.05},
+        controller={"kind": "pd", "use_eso_velocity": True},
+        eso={"enabled": True},
+    )
+    s = run(sc).samples
+    top = float(s["true_angle_rad"].max())
+    assert top == pytest.approx(DORSIFLEXION_LIMIT_RAD, abs=3e-3)
 
 
 def test_loop_closure_error_stays_below_0p1_mm(table):
