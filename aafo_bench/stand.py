@@ -130,16 +130,6 @@ def stand_spec(
     return spec
 
 
-def stand_model(ankle: AnkleParams, timestep: float, springs: str = "none") -> mujoco.MjModel:
-    """The compiled stand (see ``stand_spec``)."""
-    return stand_spec(ankle, timestep, springs).compile()
-
-
-def closure_error(model: mujoco.MjModel, data: mujoco.MjData) -> float:
-    """Distance between link b's end and the rocker tip [m] (zero for a closed loop)."""
-    return float(np.linalg.norm(data.site("link_b_tip").xpos - data.site("rocker_tip").xpos))
-
-
 def spring_torques(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """Ankle torque of each stand spring [N m], positive in the dorsiflexion sense.
 

@@ -11,8 +11,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import numpy as np
-
 from controllers.torque_map import FourBarTorqueMap
 
 
@@ -104,7 +102,3 @@ class DnSeaPositionCommand:
     def step(self, tau_ankle: float, theta: float) -> float:
         """Motor position command [rad at the motor shaft], zero at the neutral, unloaded pose."""
         return self.gear * (self.crank_angle(tau_ankle, theta) - self.crank_zero)
-
-    def motor_angle_to_crank(self, motor_angle: float | np.ndarray):
-        """Crank angle [rad] of a motor angle [rad] (inverse of the gear and offset)."""
-        return self.crank_zero + np.asarray(motor_angle) / self.gear

@@ -53,11 +53,3 @@ class LinearAnklePlant:
         a00, a01, a10, a11 = self._a
         b0, b1 = self._b
         return a00 * angle + a01 * velocity + b0 * u, a10 * angle + a11 * velocity + b1 * u
-
-    def simulate(self, angle: float, velocity: float, u: np.ndarray) -> np.ndarray:
-        """Angles after each of ``len(u)`` periods [rad]."""
-        out = np.empty(len(u))
-        for i, ui in enumerate(u):
-            angle, velocity = self.step(angle, velocity, float(ui))
-            out[i] = angle
-        return out

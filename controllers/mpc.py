@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from controllers.initial_horizon import initial_horizon
@@ -93,11 +95,10 @@ class CompiledMPCController(MPCController):
 
     def step(self, angle: float, velocity: float, ref: np.ndarray, u_d: float = 0.0) -> float:
         """One MPC update (see ``MPCController.step``)."""
-        import time
-
         t0 = time.perf_counter()
         k, p = self._k, self._p
-        ref = np.ascontiguousarray(ref, dtype=np.float64)
+        if ref.dtype != np.float64 or not ref.flags.c_contiguous:
+            ref = np.ascontiguousarray(ref, dtype=np.float64)
         u0 = k.initial_horizon(angle, velocity, ref, self.problem.m, self.alpha,
                                self.hold_last, p)  # fmt: skip
         u, c, c0, it, ev, stalled = k.solve_paper(

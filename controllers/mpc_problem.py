@@ -112,10 +112,6 @@ class MPCProblem:
         self._r = self.r.tolist()
         self._s = self.s.tolist()
 
-    def expand(self, u: np.ndarray) -> np.ndarray:
-        """The N-step input sequence, holding u_M to the end of the horizon [N m]."""
-        return np.concatenate([u, np.full(self.n - self.m, u[-1])])
-
     def predict(self, u: np.ndarray, stage: Stage) -> tuple[np.ndarray, np.ndarray]:
         """Predicted angles.
 

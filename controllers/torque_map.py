@@ -138,12 +138,3 @@ class FourBarTorqueMap:
             coupler: coupler length(s) [m]; the unloaded b when None.
         """
         return self.solve(theta, coupler)[0]
-
-    def coupler_tension(self, u_a, theta):
-        """Tension in the coupler [N] that delivers ankle torque u_a [N m] at theta [rad].
-
-        From the rocker's statics, ``u_a = -F c sin(th_b - psi)``.
-        """
-        _, theta_b, _, _ = self.solve(theta)
-        psi = self.psi0 + np.asarray(theta, dtype=float)
-        return -np.asarray(u_a) / (self.c * np.sin(theta_b - psi))
