@@ -28,6 +28,7 @@ from controllers.mpc_exact import ExactSolver
 from controllers.mpc_problem import Stage
 
 TABLE1_CASE = "table1/mpc_eso__gait.yaml"
+TABLE1_NO_ESO_CASE = "table1/mpc__gait.yaml"  # same controller, no per-step observer
 TABLE2_CASE = "table2/mpc_eso__heavy.yaml"
 
 
@@ -193,6 +194,7 @@ def run_bench(quick: bool = False) -> dict:
         "optimality_gap": gap,
         "cosim_overhead": {
             "table1": overhead_ratio(root / TABLE1_CASE),
+            "table1_no_eso": overhead_ratio(root / TABLE1_NO_ESO_CASE),
             "table2": overhead_ratio(root / TABLE2_CASE),
         },
     }
