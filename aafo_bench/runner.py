@@ -126,6 +126,8 @@ def run(sc: Scenario, progress=None) -> RunResult:
     p_frm = sc.ticks(sc.metrics.frame_hz)
     periods = [p for p in (p_ctl, p_eso, p_dist, p_smp, p_frm) if p > 0]
     p_dist = p_dist or n_total + 1  # a plant that applies its own disturbance: tick 0 only
+    p_min = min(periods)
+    uniform = all(p % p_min == 0 for p in periods)  # then every event is p_min ticks apart
 
     wall0 = time.perf_counter()
     # Everything that is a known function of time is evaluated once, vectorised.
@@ -224,10 +226,11 @@ def run(sc: Scenario, progress=None) -> RunResult:
             i_frm += 1
         if tick >= n_total:
             break
-        k = min(p - tick % p for p in periods)
+        k = p_min if uniform else min(p - tick % p for p in periods)
         k = min(k, n_total - tick)
         step(k)
-        tau_sum += tau_a * k
+        if p_eso:
+            tau_sum += tau_a * k
         tick += k
     wall = time.perf_counter() - wall0
     samples = {k: v[:i_smp] for k, v in rec.items()}
