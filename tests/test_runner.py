@@ -71,3 +71,23 @@ def test_run_starts_on_the_reference():
     g = GaitReference.winter(1.1, 10, 0.57, 1.35)
     assert res.samples["angle"][0] == pytest.approx(float(g.angle(0.0)), abs=1e-12)
     assert res.samples["velocity"][0] == pytest.approx(float(g.velocity(0.0)), abs=1e-9)
+
+
+def test_eso_receives_the_mean_actuator_torque_of_its_period(monkeypatch):
+    """The loop feeds the ESO the average of the piecewise-constant tau_a it applied."""
+    from controllers.eso import ExtendedStateObserver
+
+    seen = []
+    original = ExtendedStateObserver.update
+
+    def spy(self, angle, tau_a):
+        seen.append(tau_a)
+        return original(self, angle, tau_a)
+
+    monkeypatch.setattr(ExtendedStateObserver, "update", spy)
+    sc = _scenario(controller={"kind": "pd"}, sensors={"angle_noise_rad": 0.0})
+    res = run(sc)
+    tau = res.samples["tau_a"]  # 1 kHz samples; the PD changes tau_a at each of them
+    # ESO update n (at t = 5 n ms) saw tau_a held over the 5 ms before it: samples 5(n-1)..5n-1.
+    want = [float(np.mean(tau[5 * (n - 1) : 5 * n])) for n in range(1, len(seen) + 1)]
+    np.testing.assert_allclose(seen, want, rtol=1e-12, atol=1e-12)
