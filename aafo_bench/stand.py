@@ -148,3 +148,20 @@ def spring_torques(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         force = model.tendon_stiffness[t.id] * stretch * (q - p) / length
         out[i] = float(np.cross(p - pivot, force) @ axis)
     return out
+
+
+def assemble(
+    model: mujoco.MjModel, data: mujoco.MjData, theta: float, geometry: DnSeaGeometry = DNSEA
+) -> None:
+    """Close the loop at ankle angle theta [rad] with link b unloaded, then ``mj_forward``.
+
+    The crank and link b angles come from the same four-bar solution as eq. 7.
+    """
+    fourbar = geometry.torque_map()
+    phi, theta_b, _, _ = fourbar.solve(theta)
+    phi0, theta_b0, _, _ = fourbar.solve(0.0)
+    data.joint(ANKLE).qpos[0] = theta
+    data.joint(CRANK).qpos[0] = float(phi - phi0)
+    data.joint("link_b_pivot").qpos[0] = float((theta_b - phi) - (theta_b0 - phi0))
+    data.joint(LINK_B_SPRING).qpos[0] = 0.0
+    mujoco.mj_forward(model, data)

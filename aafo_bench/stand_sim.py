@@ -19,10 +19,10 @@ from aafo_bench.params import DNSEA, LINK_B, MOTOR, STAND, AnkleParams
 from aafo_bench.scenario import Scenario
 from aafo_bench.stand import (
     ANKLE,
-    CRANK,
     LINK_B_SPRING,
     MOTOR_ACT,
     SPRING_TENDONS,
+    assemble,
     stand_spec,
 )
 from controllers.dnsea import DnSeaPositionCommand, StagedSpring
@@ -94,14 +94,7 @@ class StandSim:
     def reset(self, angle: float, velocity: float) -> None:
         """Assemble the loop at the given ankle angle with link b unloaded and at rest."""
         m, d = self.model, self.data
-        fourbar = self.command.map
-        phi, theta_b, _, _ = fourbar.solve(angle)
-        phi0, theta_b0, _, _ = fourbar.solve(0.0)
-        d.joint(ANKLE).qpos[0] = angle
-        d.joint(CRANK).qpos[0] = float(phi - phi0)
-        d.joint("link_b_pivot").qpos[0] = float((theta_b - phi) - (theta_b0 - phi0))
-        d.joint(LINK_B_SPRING).qpos[0] = 0.0
-        mujoco.mj_forward(m, d)
+        assemble(m, d, angle)
         setpoint = self.command.step(0.0, self._encoder(angle, self.ankle_res))
         self._ctrl[0] = setpoint
         nsample = int(m.actuator_history[self._act][0])

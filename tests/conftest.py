@@ -8,6 +8,42 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
+MODELS = ROOT / "models"
+
+# MJCF elements that define something and so must carry a name.
+NAMED_TAGS = {
+    "body",
+    "joint",
+    "geom",
+    "site",
+    "camera",
+    "light",
+    "motor",
+    "general",
+    "dcmotor",
+    "position",
+    "connect",
+    "weld",
+    "fixed",
+    "spatial",
+    "jointpos",
+    "jointvel",
+    "actuatorpos",
+    "actuatorfrc",
+    "tendonpos",
+}
+
+
+def unnamed_elements(root, inside_ref: bool = False) -> list[str]:
+    """Tags of defining elements without a name. Children of ``default`` (templates) and
+    of tendons (references to joints and sites) are not definitions."""
+    out = []
+    for child in root:
+        ref = inside_ref or root.tag in ("default", "fixed", "spatial")
+        if child.tag in NAMED_TAGS and not ref and not child.get("name"):
+            out.append(child.tag)
+        out += unnamed_elements(child, ref)
+    return out
 
 
 @pytest.fixture

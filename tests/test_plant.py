@@ -10,7 +10,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from aafo_bench.params import NOMINAL_ANKLE, PME_FACTORS, true_ankle
-from aafo_bench.plant import ACT_DISTURBANCE, ACT_TORQUE, ANKLE_1DOF_XML, ankle_model
+from aafo_bench.plant import ACT_DISTURBANCE, ACT_TORQUE, ankle_model
+from tests.conftest import MODELS, unnamed_elements
 
 
 def _simulate_mujoco(params, dt, t_end, torque, dist, x0=(0.05, -0.3)):
@@ -81,25 +82,6 @@ def test_pme_variants_scale_the_true_plant():
     assert true_ankle("pme2").stiffness == NOMINAL_ANKLE.stiffness
 
 
-NAMED_TAGS = {
-    "body",
-    "joint",
-    "geom",
-    "site",
-    "camera",
-    "light",
-    "motor",
-    "general",
-    "jointpos",
-    "jointvel",
-    "actuatorfrc",
-    "position",
-    "tendon",
-    "equality",
-}
-
-
-def test_every_mjcf_element_has_a_name():
-    tree = ET.parse(ANKLE_1DOF_XML)
-    unnamed = [el.tag for el in tree.iter() if el.tag in NAMED_TAGS and not el.get("name")]
-    assert unnamed == []
+@pytest.mark.parametrize("xml", sorted(MODELS.glob("*.xml")), ids=lambda p: p.name)
+def test_every_mjcf_element_has_a_name(xml):
+    assert unnamed_elements(ET.parse(xml).getroot()) == []

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from dataclasses import replace
 
 import mujoco
@@ -16,7 +15,7 @@ from aafo_bench.stand import (
     MOTOR_ACT,
     SPRING_TENDONS,
     STAGE_TENDONS,
-    TEST_STAND_XML,
+    assemble,
     spring_torques,
     stand_spec,
 )
@@ -29,51 +28,6 @@ MAP = DNSEA.torque_map()
 def _model(springs="none", **motor_changes):
     motor = replace(MOTOR, **motor_changes)
     return stand_spec(NOMINAL_ANKLE, DT, springs, motor=motor).compile()
-
-
-def _assemble(m, d, theta):
-    """Put the loop together at ankle angle theta with link b unloaded."""
-    phi, tb, _, _ = MAP.solve(theta)
-    phi0, tb0, _, _ = MAP.solve(0.0)
-    d.joint(ANKLE).qpos[0] = theta
-    d.joint(CRANK).qpos[0] = phi - phi0
-    d.joint("link_b_pivot").qpos[0] = (tb - phi) - (tb0 - phi0)
-    mujoco.mj_forward(m, d)
-
-
-NAMED = {
-    "body",
-    "joint",
-    "geom",
-    "site",
-    "camera",
-    "light",
-    "dcmotor",
-    "motor",
-    "connect",
-    "fixed",
-    "spatial",
-    "jointpos",
-    "actuatorpos",
-    "actuatorfrc",
-    "tendonpos",
-}
-
-
-def _unnamed(el, inside_ref=False):
-    """Elements that define something but have no name (references inside tendons and
-    defaults are not definitions)."""
-    out = []
-    for child in el:
-        ref = inside_ref or el.tag in ("default", "fixed", "spatial")
-        if child.tag in NAMED and not ref and not child.get("name"):
-            out.append(child.tag)
-        out += _unnamed(child, ref)
-    return out
-
-
-def test_every_element_is_named():
-    assert _unnamed(ET.parse(TEST_STAND_XML).getroot()) == []
 
 
 def test_model_contract():
@@ -116,7 +70,7 @@ def test_geometry_is_the_torque_maps():
     m = _model()
     d = mujoco.MjData(m)
     for theta in np.linspace(-0.4, 0.17, 7):
-        _assemble(m, d, theta)
+        assemble(m, d, theta)
         gap = d.site("link_b_tip").xpos - d.site("rocker_tip").xpos
         assert np.linalg.norm(gap) < 1e-12
         _, _, p, q = MAP.solve(theta)
@@ -130,7 +84,7 @@ def test_each_spring_pushes_one_way_only():
     d = mujoco.MjData(m)
     dof = m.joint(ANKLE).dofadr[0]
     for theta in np.linspace(-0.45, 0.17, 32):
-        _assemble(m, d, theta)
+        assemble(m, d, theta)
         mine = spring_torques(m, d)
         tendon_part = d.qfrc_spring[dof] + NOMINAL_ANKLE.stiffness * theta
         assert tendon_part == pytest.approx(mine.sum(), abs=1e-9)
@@ -143,7 +97,7 @@ def test_each_spring_pushes_one_way_only():
 def test_spring_torque_matches_the_small_angle_estimate():
     m = _model("light")
     d = mujoco.MjData(m)
-    _assemble(m, d, -0.01)
+    assemble(m, d, -0.01)
     k, r = STAND.spring_stiffness[0], STAND.spring_lever
     assert spring_torques(m, d)[0] == pytest.approx(k * r * r * 0.01, rel=0.02)
 
@@ -151,7 +105,7 @@ def test_spring_torque_matches_the_small_angle_estimate():
 def test_gearbox_output_moves_90_ms_after_a_step_command():
     m = _model()
     d = mujoco.MjData(m)
-    _assemble(m, d, 0.0)
+    assemble(m, d, 0.0)
     a = m.actuator(MOTOR_ACT).id
     start = d.actuator_length[a]
     d.ctrl[a] = start + 5.0  # motor-shaft step [rad]
@@ -167,7 +121,7 @@ def test_eq7_agrees_with_mujocos_transmission(theta):
     """Statics: the motor holds the crank, a torque acts on the ankle; compare crank torque."""
     m = _model(delay=0.0)
     d = mujoco.MjData(m)
-    _assemble(m, d, theta)
+    assemble(m, d, theta)
     a = m.actuator(MOTOR_ACT).id
     d.ctrl[a] = d.actuator_length[a]
     tau = 4.0  # [N m] at the ankle, small enough not to saturate the current
@@ -215,7 +169,7 @@ def test_the_loops_spring_torque_is_the_tested_one():
     )
     sim = StandSim(sc, NOMINAL_ANKLE, reference=None)
     for theta in (-0.3, -0.05, 0.1):
-        _assemble(sim.model, sim.data, theta)
+        assemble(sim.model, sim.data, theta)
         assert sim.disturbance_torque() == pytest.approx(
             float(spring_torques(sim.model, sim.data).sum()), rel=1e-12, abs=1e-12
         )
