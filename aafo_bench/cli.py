@@ -81,6 +81,16 @@ def _add_duration(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_out(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs"),
+        metavar="DIR",
+        help="output folder (default: runs)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="aafo-bench",
@@ -104,13 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
         "recording (see `aafo-bench view`).",
     )
     p_run.add_argument("paths", nargs="+", type=Path, metavar="PATH")
-    p_run.add_argument(
-        "--out",
-        type=Path,
-        default=Path("runs"),
-        metavar="DIR",
-        help="output folder (default: runs)",
-    )
+    _add_out(p_run)
     _add_duration(p_run)
     _add_record(p_run)
     _add_common(p_run)
@@ -155,13 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
         "name that metrics.json does not have).",
     )
     p_chk.add_argument("paths", nargs="+", type=Path, metavar="PATH")
-    p_chk.add_argument(
-        "--out",
-        type=Path,
-        default=Path("runs"),
-        metavar="DIR",
-        help="output folder (default: runs)",
-    )
+    _add_out(p_chk)
     p_chk.add_argument(
         "--junit",
         type=Path,

@@ -167,6 +167,7 @@ def run(sc: Scenario, progress=None) -> RunResult:
     next_progress = 0.0
     perf = time.perf_counter_ns
     measure, apply, disturb, step = plant.measure, plant.apply, plant.disturb, plant.step
+    eso, mpc = ctl.eso, ctl.mpc
     tick = 0
     # Sensor noise is drawn once per measurement tick (the ESO/controller grid), so neither
     # the recording rates nor anything else changes what the controllers see.
@@ -181,15 +182,15 @@ def run(sc: Scenario, progress=None) -> RunResult:
                 angle += noise_draws[tick // p_apply]
         if p_eso and tick % p_eso == 0 and tick > 0:
             t0 = perf()
-            u_d = ctl.eso.update(angle, tau_sum / p_eso)
+            u_d = eso.update(angle, tau_sum / p_eso)
             timing["eso"].append(perf() - t0)
             tau_sum = 0.0
         new_torque = False
         if tick % p_ctl == 0:
             u = ctl.step(tick // p_ctl, angle, velocity, timing)
-            if ctl.mpc is not None:
-                mpc_c0.append(ctl.mpc.last.initial_cost)
-                mpc_c.append(ctl.mpc.last.cost)
+            if mpc is not None:
+                mpc_c0.append(mpc.last.initial_cost)
+                mpc_c.append(mpc.last.cost)
             new_torque = True
         elif p_eso and tick % p_eso == 0:
             new_torque = True
@@ -208,11 +209,11 @@ def run(sc: Scenario, progress=None) -> RunResult:
             r["u_d"][i_smp] = u_d
             r["tau_a"][i_smp] = tau_a
             r["tau_dist"][i_smp] = plant.disturbance_torque()
-            if ctl.eso is not None:
-                r["eso_z1"][i_smp], r["eso_z2"][i_smp], r["eso_z3"][i_smp] = ctl.eso.state
-            if ctl.mpc is not None and ctl.mpc.last is not None:
-                r["mpc_cost"][i_smp] = ctl.mpc.last.cost
-                r["mpc_iterations"][i_smp] = ctl.mpc.last.iterations
+            if eso is not None:
+                r["eso_z1"][i_smp], r["eso_z2"][i_smp], r["eso_z3"][i_smp] = eso.state
+            if mpc is not None:  # it solved at tick 0, before the first sample
+                r["mpc_cost"][i_smp] = mpc.last.cost
+                r["mpc_iterations"][i_smp] = mpc.last.iterations
             plant.sample(r, i_smp)
             i_smp += 1
             if progress is not None and t >= next_progress:
