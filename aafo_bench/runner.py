@@ -6,7 +6,10 @@ The plant sits behind a small interface (``AnkleSim`` here, ``StandSim`` for the
 actuator torque, ``disturb``, ``sample`` its own signals, and ``step`` k physics steps.
 Functions of time (reference, disturbance) are evaluated vectorised before the loop.
 Between two events the loop calls ``mj_step(m, d, nstep=k)``, so Python runs only at
-controller, observer, disturbance and sample ticks, never per physics step.
+controller, observer, disturbance and sample ticks, never per physics step. On the 1-DOF
+plant (``plant.loop_backend: numba``, the default) the ticks between two controller or
+frame ticks run in a compiled copy of this loop, ``aafo_bench.ankle_kernel``, with the same
+arithmetic in the same order; the Python loop below stays the reference.
 
 Order at a tick where several events fall: read the sensors; advance the ESO with the
 mean actuator torque it saw over its last period; run the controller; write the actuator
@@ -124,7 +127,11 @@ def run(sc: Scenario, progress=None) -> RunResult:
     p_dist = sc.ticks(sc.metrics.disturbance_hz) if plant.uses_disturbance_ticks else 0
     p_smp = sc.ticks(sc.metrics.sample_hz)
     p_frm = sc.ticks(sc.metrics.frame_hz)
-    periods = [p for p in (p_ctl, p_eso, p_dist, p_smp, p_frm) if p > 0]
+    # Compiled (1-DOF plant): the ticks between controller and frame ticks run inside
+    # ``ankle_kernel.advance``, and Python stops only at those two.
+    compiled = getattr(sc.plant, "loop_backend", "python") == "numba"
+    every = (p_ctl, p_eso, p_dist, p_smp, p_frm) if not compiled else (p_ctl, p_frm)
+    periods = [p for p in every if p > 0]
     p_dist = p_dist or n_total + 1  # a plant that applies its own disturbance: tick 0 only
     p_min = min(periods)
     uniform = all(p % p_min == 0 for p in periods)  # then every event is p_min ticks apart
@@ -151,7 +158,10 @@ def run(sc: Scenario, progress=None) -> RunResult:
         + (ESO_SIGNALS if ctl.eso is not None else ())
         + plant.signals
     )
-    rec = {k: np.zeros(n_smp) for k in keys}
+    buf = np.zeros((len(keys), n_smp))  # one row per signal
+    rec = {k: buf[i] for i, k in enumerate(keys)}
+    rec["t"][:] = np.arange(n_smp) * p_smp * dt  # tick * dt at every sample tick
+    rec["ref"][:] = ref_smp[:n_smp]
     timing: dict[str, list[int]] = {k: [] for k in ctl.parts}
     mpc_c0: list[float] = []
     mpc_c: list[float] = []
@@ -174,6 +184,11 @@ def run(sc: Scenario, progress=None) -> RunResult:
     n_meas = n_total // p_apply + 1
     noise_draws = (noise * rng.standard_normal(n_meas)).tolist() if noise > 0.0 else None
     angle = velocity = 0.0
+    stretch = None
+    if compiled:
+        stretch = plant.compiled_stretch(
+            eso, mpc, (p_eso, p_apply, p_dist, p_smp), noise_draws, buf, keys
+        )
     while True:
         t = tick * dt
         if tick % p_apply == 0:
@@ -201,8 +216,6 @@ def run(sc: Scenario, progress=None) -> RunResult:
             disturb(tick // p_dist)
         if tick % p_smp == 0:
             r = rec
-            r["t"][i_smp] = t
-            r["ref"][i_smp] = ref_smp[i_smp]
             r["angle"][i_smp] = plant.observe()  # the sensor, without noise or side effects
             r["velocity"][i_smp] = velocity
             r["u"][i_smp] = u
@@ -216,9 +229,9 @@ def run(sc: Scenario, progress=None) -> RunResult:
                 r["mpc_iterations"][i_smp] = mpc.last.iterations
             plant.sample(r, i_smp)
             i_smp += 1
-            if progress is not None and t >= next_progress:
-                progress(t / sc.duration_s)
-                next_progress += sc.duration_s / 20.0
+        if progress is not None and t >= next_progress:
+            progress(t / sc.duration_s)
+            next_progress += sc.duration_s / 20.0
         if tick % p_frm == 0:
             mujoco.mj_kinematics(model, data)
             frm_t[i_frm] = t
@@ -229,6 +242,11 @@ def run(sc: Scenario, progress=None) -> RunResult:
             break
         k = p_min if uniform else min(p - tick % p for p in periods)
         k = min(k, n_total - tick)
+        if stretch is not None:
+            tick, i_smp, u_d, tau_a, tau_sum, angle, velocity = stretch(
+                tick, tick + k, i_smp, u, u_d, tau_a, tau_sum, angle, velocity
+            )
+            continue
         step(k)
         if p_eso:
             tau_sum += tau_a * k
@@ -294,3 +312,13 @@ class AnkleSim:
 
     def step(self, k: int) -> None:
         mujoco.mj_step(self.model, self.data, nstep=k)
+
+    def compiled_stretch(self, eso, mpc, periods, noise, buf, keys):
+        """The loop between controller ticks, compiled (``ankle_kernel.CompiledStretch``)."""
+        from aafo_bench.ankle_kernel import CompiledStretch
+
+        views = (self._qpos, self._qvel, self._ctrl_torque, self._ctrl_dist)
+        return CompiledStretch(
+            self.model, self.data, views, self._dist_values, eso, mpc, periods, noise, buf,
+            list(keys),
+        )  # fmt: skip

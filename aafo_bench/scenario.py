@@ -40,10 +40,9 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
 
 
-class AnklePlantConfig(_Model):
-    """The 1-DOF ankle of eq. 1 (Table 1). The controllers always use the nominal J, B, K."""
+class _PlantConfig(_Model):
+    """What both plants share. The controllers always use the nominal J, B, K."""
 
-    kind: Literal["ankle"] = "ankle"
     variant: Literal["nominal", "pme1", "pme2"] = "nominal"
     timestep_s: Annotated[_Number, Field(ge=1e-7, le=0.01)] = 1e-4
     inertia_kg_m2: Annotated[_Number, Field(ge=1e-6, le=100.0)] = NOMINAL_ANKLE.inertia
@@ -51,7 +50,19 @@ class AnklePlantConfig(_Model):
     stiffness_nm_per_rad: NonNegFloat = NOMINAL_ANKLE.stiffness
 
 
-class StandPlantConfig(AnklePlantConfig):
+class AnklePlantConfig(_PlantConfig):
+    """The 1-DOF ankle of eq. 1 (Table 1).
+
+    ``loop_backend: numba`` runs the loop's ticks between two controller ticks (ESO,
+    disturbance, recording, physics) in one compiled kernel, ``aafo_bench/ankle_kernel.py``,
+    with the same results; ``python`` is the plain loop, the reference.
+    """
+
+    kind: Literal["ankle"] = "ankle"
+    loop_backend: Literal["numba", "python"] = "numba"
+
+
+class StandPlantConfig(_PlantConfig):
     """The test stand (Table 2): foot bed, DN-SEA four-bar, geared motor, stand springs.
 
     The motor's position PD runs once per physics step: the default 50 us is its 20 kHz.

@@ -107,6 +107,11 @@ class ExtendedStateObserver:
         z1, z2, z3 = self._z
         return z1, z2, z3
 
+    @state.setter
+    def state(self, z) -> None:
+        """Set ``(z1, z2, z3)`` [rad, rad/s, rad/s^2] (as a compiled copy of ``update`` does)."""
+        self._z = [float(z[0]), float(z[1]), float(z[2])]
+
     @property
     def z(self) -> np.ndarray:
         """Observer state ``(z1, z2, z3)`` [rad, rad/s, rad/s^2]."""

@@ -99,3 +99,26 @@ def test_printed_eq3_without_stiffness_absorbs_the_spring_torque():
     for _ in range(3000):
         eso2.update(0.2, K * 0.2)
     assert eso2.u_d == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("alphas", [(1.0, 1.0, 1.0), (1.0, 0.5, 0.25), (0.75, 0.5, 0.25)])
+@pytest.mark.parametrize("substeps", [1, 4])
+@pytest.mark.parametrize("include_stiffness", [True, False])
+def test_compiled_update_repeats_the_reference_bit_for_bit(alphas, substeps, include_stiffness):
+    """``controllers.eso_kernel.update`` against ``ExtendedStateObserver.update``."""
+    from controllers import eso_kernel
+
+    eso = ExtendedStateObserver(
+        J, B, K, 1e-3, 100.0, alphas, 0.001, include_stiffness=include_stiffness,
+        substeps=substeps,
+    )  # fmt: skip
+    eso.reset(0.01, -0.2, 3.0)
+    z = eso.z.copy()
+    p = eso_kernel.pack_params(eso)
+    rng = np.random.default_rng(3)
+    # angles within and far outside fal's linear zone around the estimate
+    for angle, tau in zip(rng.normal(0.0, 0.01, 400), rng.normal(0.0, 20.0, 400), strict=True):
+        want = eso.update(float(angle), float(tau))
+        got = eso_kernel.update(z, p, float(angle), float(tau))
+        assert got == want
+        assert tuple(z) == eso.state

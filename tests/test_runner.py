@@ -37,7 +37,7 @@ def test_rates_become_tick_counts():
 
 
 def test_each_part_runs_at_its_rate():
-    sc = _scenario()
+    sc = _scenario(plant={"loop_backend": "python"})  # every ESO call is then timed
     res = run(sc)
     assert res.timing_ns["mpc"].size == round(0.3 * 100) + 1  # t = 0, 0.01, ..., 0.3
     assert res.timing_ns["eso"].size == round(0.3 * 200)  # t = 0.005, ..., 0.3
@@ -91,3 +91,47 @@ def test_eso_receives_the_mean_actuator_torque_of_its_period(monkeypatch):
     # ESO update n (at t = 5 n ms) saw tau_a held over the 5 ms before it: samples 5(n-1)..5n-1.
     want = [float(np.mean(tau[5 * (n - 1) : 5 * n])) for n in range(1, len(seen) + 1)]
     np.testing.assert_allclose(seen, want, rtol=1e-12, atol=1e-12)
+
+
+COMPILED_CASES = {
+    "mpc, Han ESO at every physics step, gait": dict(
+        eso={"enabled": True, "rate_hz": 10000.0, "alphas": [1.0, 0.5, 0.25]},
+        disturbance={"kind": "gait"},
+    ),
+    "pd, ESO at 2 kHz (measured every 5 steps)": dict(
+        controller={"kind": "pd", "use_eso_velocity": True},
+        eso={"enabled": True, "rate_hz": 2000.0},
+    ),
+    "mpc, ESO 400 Hz, samples 400 Hz, disturbance 250 Hz": dict(
+        eso={"enabled": True, "rate_hz": 400.0, "substeps": 3},
+        metrics={"sample_hz": 400.0, "disturbance_hz": 250.0, "settle_s": 0.1},
+    ),
+    "mpc without ESO, PME2": dict(eso={"enabled": False}, plant={"variant": "pme2"}),
+    "pd without ESO": dict(controller={"kind": "pd"}, eso={"enabled": False}),
+}
+
+
+@pytest.mark.parametrize("case", COMPILED_CASES)
+def test_the_compiled_loop_repeats_the_python_loop_bit_for_bit(case):
+    """``plant.loop_backend: numba`` (ankle_kernel) against the plain loop, the reference."""
+    kw = dict(COMPILED_CASES[case])
+    plant = kw.pop("plant", {})
+    ref = run(_scenario(plant={**plant, "loop_backend": "python"}, **kw))
+    fast = run(_scenario(plant={**plant, "loop_backend": "numba"}, **kw))
+    assert fast.samples.keys() == ref.samples.keys()
+    for k in ref.samples:
+        assert fast.samples[k].tobytes() == ref.samples[k].tobytes(), k
+    for k in ref.frames:
+        assert fast.frames[k].tobytes() == ref.frames[k].tobytes(), k
+    assert fast.mpc_costs.tobytes() == ref.mpc_costs.tobytes()
+    for part in ("mpc", "pd"):
+        if part in ref.timing_ns:
+            assert fast.timing_ns[part].size == ref.timing_ns[part].size
+
+
+def test_both_loops_report_progress_about_20_times():
+    for backend in ("numba", "python"):
+        seen = []
+        run(_scenario(duration_s=1.0, plant={"loop_backend": backend}), progress=seen.append)
+        assert 19 <= len(seen) <= 21 and seen[0] == 0.0 and seen[-1] >= 0.9, backend
+        assert np.all(np.diff(seen) > 0.04), backend

@@ -1,0 +1,159 @@
+"""The compiled stretch of the 1-DOF loop: every tick between two controller ticks.
+
+On the 1-DOF plant most of the loop's ticks carry no controller work: the ESO's (at the
+10 kHz physics rate in the Table 1 scenarios, docs/decisions.md D2), the disturbance's and
+the recorder's (1 kHz). Returning to Python for each costs about as much as the physics.
+Between two controller (or frame) ticks this kernel does what ``runner.run`` does at the
+ticks in between, in the same order and with the same arithmetic: read the sensor (plus
+the pre-drawn noise), advance the ESO (``controllers.eso_kernel``, bit-identical to the
+Python observer) and write ``u - u_d``, refresh the held disturbance, record a sample,
+step the physics and accumulate the actuator torque for the ESO.
+
+MuJoCo's own ``mj_step`` is called from the compiled code: numba resolves the symbol from
+the ``libmujoco`` in the ``mujoco`` wheel (the library the Python bindings load), and the
+model and data are passed by address. ``plant.loop_backend: python`` runs the plain loop,
+which stays the reference; ``tests/test_runner.py`` checks that both give the same runs.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+
+import llvmlite.binding as llvm
+import mujoco
+import numpy as np
+from numba import njit, types
+
+from controllers import eso_kernel
+
+
+def _load_mujoco() -> None:
+    """Make ``libmujoco``'s symbols visible to numba's linker."""
+    here = os.path.dirname(mujoco.__file__)
+    names = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+    found = [p for n in names for p in sorted(glob.glob(os.path.join(here, n)))]
+    if not found:
+        raise ImportError(f"no MuJoCo shared library in {here}")
+    llvm.load_library_permanently(found[0])
+
+
+_load_mujoco()
+# void mj_step(const mjModel* m, mjData* d): pointers passed as integers (same ABI).
+_mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
+
+# The loop's scalars, shared with the kernel in one float64 array (read and written).
+U, U_D, TAU_A, TAU_SUM, ANGLE, VELOCITY, MPC_COST, MPC_ITERATIONS = range(8)
+N_SCALARS = 8
+# Recorded signals the kernel writes, in the order of the ``rows`` argument.
+ROW_SIGNALS = ("angle", "velocity", "u", "u_d", "tau_a", "tau_dist", "eso_z1", "eso_z2",
+               "eso_z3", "mpc_cost", "mpc_iterations")  # fmt: skip
+
+
+@njit(cache=True)
+def advance(m_addr, d_addr, qpos, qvel, ctrl_torque, ctrl_dist, z, pe, noise, dist, buf,
+            rows, s, tick, tick_end, periods, i_smp):  # fmt: skip
+    """Run the loop's events at every tick strictly between ``tick`` and ``tick_end``.
+
+    ``tick``'s own events have been handled by the loop, and none of its controller or
+    frame ticks falls in between, so ``u`` is held.
+
+    Args:
+        m_addr, d_addr: ``MjModel._address``, ``MjData._address``.
+        qpos, qvel: the joint's views; ctrl_torque, ctrl_dist: the two motors' ctrl views.
+        z, pe: the ESO's state (changed in place) and ``eso_kernel.pack_params``.
+        noise: sensor noise per measurement tick [rad] (empty for ideal sensors).
+        dist: the disturbance at each disturbance tick [N m].
+        buf: the recording, one row per signal, one column per sample.
+        rows: row in ``buf`` of each of ``ROW_SIGNALS`` (-1: not recorded).
+        s: the loop's scalars (``U`` ... ``MPC_ITERATIONS``), changed in place.
+        tick, tick_end: physics-step indices [-].
+        periods: ``(p_eso, p_apply, p_dist, p_smp)`` [physics steps]; ``p_eso`` 0 without ESO.
+        i_smp: index of the next sample.
+
+    Returns:
+        ``(tick_end, i_smp)``.
+    """
+    p_eso, p_apply, p_dist, p_smp = periods[0], periods[1], periods[2], periods[3]
+    u, u_d, tau_a, tau_sum = s[U], s[U_D], s[TAU_A], s[TAU_SUM]
+    angle, velocity = s[ANGLE], s[VELOCITY]
+    t = tick
+    while True:
+        k = min(p_dist - t % p_dist, p_smp - t % p_smp, tick_end - t)
+        if p_eso > 0:
+            k = min(k, p_eso - t % p_eso)
+        for _ in range(k):
+            _mj_step(m_addr, d_addr)
+        if p_eso > 0:
+            tau_sum += tau_a * k
+        t += k
+        if t >= tick_end:
+            break
+        if t % p_apply == 0:
+            angle = qpos[0]
+            if noise.size > 0:
+                angle += noise[t // p_apply]
+            velocity = qvel[0]
+        if p_eso > 0 and t % p_eso == 0:
+            u_d = eso_kernel.update(z, pe, angle, tau_sum / p_eso)
+            tau_sum = 0.0
+            tau_a = u - u_d
+            ctrl_torque[0] = tau_a
+        if t % p_dist == 0:
+            ctrl_dist[0] = dist[t // p_dist]
+        if t % p_smp == 0:
+            values = (qpos[0], velocity, u, u_d, tau_a, ctrl_dist[0], z[0], z[1], z[2],
+                      s[MPC_COST], s[MPC_ITERATIONS])  # fmt: skip
+            for j in range(rows.size):
+                if rows[j] >= 0:
+                    buf[rows[j], i_smp] = values[j]
+            i_smp += 1
+    s[U_D], s[TAU_A], s[TAU_SUM], s[ANGLE], s[VELOCITY] = u_d, tau_a, tau_sum, angle, velocity
+    return t, i_smp
+
+
+class CompiledStretch:
+    """``advance`` bound to one 1-DOF plant, its observer and the loop's recording.
+
+    Args:
+        model, data: the 1-DOF model and its data (kept alive here).
+        views: ``(qpos, qvel, ctrl_torque, ctrl_dist)``, views into ``data``.
+        dist: the disturbance at each disturbance tick [N m].
+        eso: the loop's ``ExtendedStateObserver`` or None; its state is copied in and out.
+        mpc: the loop's MPC or None (its last cost and iterations are recorded).
+        periods: ``(p_eso, p_apply, p_dist, p_smp)`` [physics steps].
+        noise: sensor noise per measurement tick [rad], or None.
+        buf: the recording (one row per signal); keys: the signal of each row.
+    """
+
+    def __init__(self, model, data, views, dist, eso, mpc, periods, noise, buf, keys) -> None:
+        self._keep = (model, data)
+        self._head = (model._address, data._address, *views)
+        self._eso, self._mpc = eso, mpc
+        self._z = np.zeros(3)
+        self._pe = eso_kernel.pack_params(eso) if eso is not None else np.zeros(eso_kernel.N_PARAMS)
+        self._tail = (
+            np.asarray(noise if noise is not None else [], dtype=np.float64),
+            np.asarray(dist, dtype=np.float64),
+            buf,
+            np.array([keys.index(k) if k in keys else -1 for k in ROW_SIGNALS], dtype=np.int64),
+        )
+        self._s = np.zeros(N_SCALARS)
+        self._periods = np.array(periods, dtype=np.int64)
+
+    def __call__(self, tick, tick_end, i_smp, u, u_d, tau_a, tau_sum, angle, velocity):
+        """Run ``advance``; returns ``(tick, i_smp, u_d, tau_a, tau_sum, angle, velocity)``."""
+        s, z, eso = self._s, self._z, self._eso
+        s[U], s[U_D], s[TAU_A], s[TAU_SUM], s[ANGLE], s[VELOCITY] = (
+            u, u_d, tau_a, tau_sum, angle, velocity
+        )  # fmt: skip
+        if self._mpc is not None:
+            s[MPC_COST], s[MPC_ITERATIONS] = self._mpc.last.cost, self._mpc.last.iterations
+        if eso is not None:
+            z[0], z[1], z[2] = eso.state
+        tick, i_smp = advance(*self._head, z, self._pe, *self._tail, s, tick, tick_end,
+                              self._periods, i_smp)  # fmt: skip
+        if eso is not None:
+            eso.state = z
+        return (tick, i_smp, float(s[U_D]), float(s[TAU_A]), float(s[TAU_SUM]),
+                float(s[ANGLE]), float(s[VELOCITY]))  # fmt: skip
