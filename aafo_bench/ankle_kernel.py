@@ -9,42 +9,31 @@ the pre-drawn noise), advance the ESO (``controllers.eso_kernel``, bit-identical
 Python observer) and write ``u - u_d``, refresh the held disturbance, record a sample,
 step the physics and accumulate the actuator torque for the ESO.
 
-MuJoCo's own ``mj_step`` is called from the compiled code: numba resolves the symbol from
-the ``libmujoco`` in the ``mujoco`` wheel (the library the Python bindings load), and the
-model and data are passed by address. ``plant.loop_backend: python`` runs the plain loop,
-which stays the reference; ``tests/test_runner.py`` checks that both give the same runs.
+MuJoCo's own ``mj_step`` is called from the compiled code (``aafo_bench.mj_native``).
+``plant.loop_backend: python`` runs the plain loop, which stays the reference;
+``tests/test_runner.py`` checks that both give the same runs.
 """
 
 from __future__ import annotations
 
-import glob
-import os
-
-import llvmlite.binding as llvm
-import mujoco
 import numpy as np
-from numba import njit, types
+from numba import njit
 
+from aafo_bench.compiled_loop import (
+    ANGLE,
+    MPC_COST,
+    MPC_ITERATIONS,
+    TAU_A,
+    TAU_SUM,
+    U_D,
+    VELOCITY,
+    CompiledStretch,
+    U,
+    row_index,
+)
+from aafo_bench.mj_native import mj_step as _mj_step
 from controllers import eso_kernel
 
-
-def _load_mujoco() -> None:
-    """Make ``libmujoco``'s symbols visible to numba's linker."""
-    here = os.path.dirname(mujoco.__file__)
-    names = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
-    found = [p for n in names for p in sorted(glob.glob(os.path.join(here, n)))]
-    if not found:
-        raise ImportError(f"no MuJoCo shared library in {here}")
-    llvm.load_library_permanently(found[0])
-
-
-_load_mujoco()
-# void mj_step(const mjModel* m, mjData* d): pointers passed as integers (same ABI).
-_mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
-
-# The loop's scalars, shared with the kernel in one float64 array (read and written).
-U, U_D, TAU_A, TAU_SUM, ANGLE, VELOCITY, MPC_COST, MPC_ITERATIONS = range(8)
-N_SCALARS = 8
 # Recorded signals the kernel writes, in the order of the ``rows`` argument.
 ROW_SIGNALS = ("angle", "velocity", "u", "u_d", "tau_a", "tau_dist", "eso_z1", "eso_z2",
                "eso_z3", "mpc_cost", "mpc_iterations")  # fmt: skip
@@ -89,12 +78,11 @@ def advance(m_addr, d_addr, qpos, qvel, ctrl_torque, ctrl_dist, z, pe, noise, di
         t += k
         if t >= tick_end:
             break
-        if t % p_apply == 0:
+        if p_eso > 0 and t % p_eso == 0:  # no controller tick falls in between
             angle = qpos[0]
             if noise.size > 0:
                 angle += noise[t // p_apply]
             velocity = qvel[0]
-        if p_eso > 0 and t % p_eso == 0:
             u_d = eso_kernel.update(z, pe, angle, tau_sum / p_eso)
             tau_sum = 0.0
             tau_a = u - u_d
@@ -112,48 +100,33 @@ def advance(m_addr, d_addr, qpos, qvel, ctrl_torque, ctrl_dist, z, pe, noise, di
     return t, i_smp
 
 
-class CompiledStretch:
+class AnkleStretch(CompiledStretch):
     """``advance`` bound to one 1-DOF plant, its observer and the loop's recording.
 
     Args:
         model, data: the 1-DOF model and its data (kept alive here).
         views: ``(qpos, qvel, ctrl_torque, ctrl_dist)``, views into ``data``.
         dist: the disturbance at each disturbance tick [N m].
-        eso: the loop's ``ExtendedStateObserver`` or None; its state is copied in and out.
-        mpc: the loop's MPC or None (its last cost and iterations are recorded).
+        eso: the loop's ``ExtendedStateObserver`` or None.
+        mpc: the loop's MPC or None.
         periods: ``(p_eso, p_apply, p_dist, p_smp)`` [physics steps].
         noise: sensor noise per measurement tick [rad], or None.
         buf: the recording (one row per signal); keys: the signal of each row.
     """
 
     def __init__(self, model, data, views, dist, eso, mpc, periods, noise, buf, keys) -> None:
+        super().__init__(eso, mpc)
         self._keep = (model, data)
         self._head = (model._address, data._address, *views)
-        self._eso, self._mpc = eso, mpc
-        self._z = np.zeros(3)
         self._pe = eso_kernel.pack_params(eso) if eso is not None else np.zeros(eso_kernel.N_PARAMS)
         self._tail = (
             np.asarray(noise if noise is not None else [], dtype=np.float64),
             np.asarray(dist, dtype=np.float64),
             buf,
-            np.array([keys.index(k) if k in keys else -1 for k in ROW_SIGNALS], dtype=np.int64),
+            row_index(keys, ROW_SIGNALS),
         )
-        self._s = np.zeros(N_SCALARS)
         self._periods = np.array(periods, dtype=np.int64)
 
-    def __call__(self, tick, tick_end, i_smp, u, u_d, tau_a, tau_sum, angle, velocity):
-        """Run ``advance``; returns ``(tick, i_smp, u_d, tau_a, tau_sum, angle, velocity)``."""
-        s, z, eso = self._s, self._z, self._eso
-        s[U], s[U_D], s[TAU_A], s[TAU_SUM], s[ANGLE], s[VELOCITY] = (
-            u, u_d, tau_a, tau_sum, angle, velocity
-        )  # fmt: skip
-        if self._mpc is not None:
-            s[MPC_COST], s[MPC_ITERATIONS] = self._mpc.last.cost, self._mpc.last.iterations
-        if eso is not None:
-            z[0], z[1], z[2] = eso.state
-        tick, i_smp = advance(*self._head, z, self._pe, *self._tail, s, tick, tick_end,
-                              self._periods, i_smp)  # fmt: skip
-        if eso is not None:
-            eso.state = z
-        return (tick, i_smp, float(s[U_D]), float(s[TAU_A]), float(s[TAU_SUM]),
-                float(s[ANGLE]), float(s[VELOCITY]))  # fmt: skip
+    def _advance(self, s, z, tick, tick_end, i_smp):
+        return advance(*self._head, z, self._pe, *self._tail, s, tick, tick_end,
+                       self._periods, i_smp)  # fmt: skip

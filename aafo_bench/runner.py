@@ -127,10 +127,11 @@ def run(sc: Scenario, progress=None) -> RunResult:
     p_dist = sc.ticks(sc.metrics.disturbance_hz) if plant.uses_disturbance_ticks else 0
     p_smp = sc.ticks(sc.metrics.sample_hz)
     p_frm = sc.ticks(sc.metrics.frame_hz)
-    # Compiled (1-DOF plant): the ticks between controller and frame ticks run inside
-    # ``ankle_kernel.advance``, and Python stops only at those two.
-    compiled = getattr(sc.plant, "loop_backend", "python") == "numba"
-    every = (p_ctl, p_eso, p_dist, p_smp, p_frm) if not compiled else (p_ctl, p_frm)
+    # Compiled: the plant's kernel runs these events at the ticks in between, and Python
+    # stops only at the others (always at controller and frame ticks).
+    inner = plant.compiled_events if sc.plant.loop_backend == "numba" else ()
+    named = {"eso": p_eso, "disturbance": p_dist, "sample": p_smp}
+    every = (p_ctl, p_frm, *(p for name, p in named.items() if name not in inner))
     periods = [p for p in every if p > 0]
     p_dist = p_dist or n_total + 1  # a plant that applies its own disturbance: tick 0 only
     p_min = min(periods)
@@ -185,13 +186,13 @@ def run(sc: Scenario, progress=None) -> RunResult:
     noise_draws = (noise * rng.standard_normal(n_meas)).tolist() if noise > 0.0 else None
     angle = velocity = 0.0
     stretch = None
-    if compiled:
+    if inner:
         stretch = plant.compiled_stretch(
             eso, mpc, (p_eso, p_apply, p_dist, p_smp), noise_draws, buf, keys
         )
     while True:
         t = tick * dt
-        if tick % p_apply == 0:
+        if tick % p_ctl == 0 or (p_eso and tick % p_eso == 0):  # the controllers' grid
             angle, velocity = measure(t)
             if noise_draws is not None:
                 angle += noise_draws[tick // p_apply]
@@ -274,6 +275,7 @@ class AnkleSim:
 
     signals: tuple[str, ...] = ()
     uses_disturbance_ticks = True
+    compiled_events = ("eso", "disturbance", "sample")  # what ``compiled_stretch`` runs
 
     def __init__(self, sc: Scenario, true: AnkleParams, disturbance) -> None:
         self.model = ankle_model(true, sc.plant.timestep_s)
@@ -314,11 +316,11 @@ class AnkleSim:
         mujoco.mj_step(self.model, self.data, nstep=k)
 
     def compiled_stretch(self, eso, mpc, periods, noise, buf, keys):
-        """The loop between controller ticks, compiled (``ankle_kernel.CompiledStretch``)."""
-        from aafo_bench.ankle_kernel import CompiledStretch
+        """The loop between controller ticks, compiled (``ankle_kernel.AnkleStretch``)."""
+        from aafo_bench.ankle_kernel import AnkleStretch
 
         views = (self._qpos, self._qvel, self._ctrl_torque, self._ctrl_dist)
-        return CompiledStretch(
+        return AnkleStretch(
             self.model, self.data, views, self._dist_values, eso, mpc, periods, noise, buf,
             list(keys),
         )  # fmt: skip

@@ -41,7 +41,16 @@ class _Model(BaseModel):
 
 
 class _PlantConfig(_Model):
-    """What both plants share. The controllers always use the nominal J, B, K."""
+    """What both plants share. The controllers always use the nominal J, B, K.
+
+    ``loop_backend: numba`` runs the loop's ticks between two ticks where Python must act
+    in one compiled kernel (``aafo_bench/ankle_kernel.py``: ESO, disturbance, recording and
+    physics between controller ticks; ``aafo_bench/stand_kernel.py``: recording and physics
+    between controller and ESO ticks), with the same results; ``python`` is the plain loop,
+    the reference.
+    """
+
+    loop_backend: Literal["numba", "python"] = "numba"
 
     variant: Literal["nominal", "pme1", "pme2"] = "nominal"
     timestep_s: Annotated[_Number, Field(ge=1e-7, le=0.01)] = 1e-4
@@ -51,15 +60,9 @@ class _PlantConfig(_Model):
 
 
 class AnklePlantConfig(_PlantConfig):
-    """The 1-DOF ankle of eq. 1 (Table 1).
-
-    ``loop_backend: numba`` runs the loop's ticks between two controller ticks (ESO,
-    disturbance, recording, physics) in one compiled kernel, ``aafo_bench/ankle_kernel.py``,
-    with the same results; ``python`` is the plain loop, the reference.
-    """
+    """The 1-DOF ankle of eq. 1 (Table 1)."""
 
     kind: Literal["ankle"] = "ankle"
-    loop_backend: Literal["numba", "python"] = "numba"
 
 
 class StandPlantConfig(_PlantConfig):

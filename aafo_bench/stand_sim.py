@@ -51,6 +51,7 @@ class StandSim:
     )
 
     uses_disturbance_ticks = False  # MuJoCo applies the springs itself
+    compiled_events = ("sample",)  # what ``compiled_stretch`` runs between Python's ticks
 
     def __init__(self, sc: Scenario, true: AnkleParams, reference) -> None:
         p = sc.plant
@@ -174,3 +175,29 @@ class StandSim:
 
     def step(self, k: int) -> None:
         mujoco.mj_step(self.model, self.data, nstep=k)
+
+    def kernel_indices(self) -> tuple[int, ...]:
+        """Addresses the compiled stretch reads (layout in ``stand_kernel``)."""
+        m = self.model
+        return (
+            int(m.jnt_qposadr[m.joint(ANKLE).id]),
+            int(m.jnt_qposadr[m.joint(LINK_B_SPRING).id]),
+            self._act,
+            *(m.site(n).id for n in ("link_b_tip", "rocker_tip")),
+            *(m.site(n).id for n in ("spring_anchor_foot", "spring_anchor_top")),
+            m.joint(ANKLE).id,
+        )
+
+    def kernel_constants(self) -> tuple[float, ...]:
+        """Constants the compiled stretch uses (layout in ``stand_kernel``)."""
+        (k_light, k_medium), (l0_light, l0_medium) = self._spring_k, self._spring_l0
+        return (
+            self.ankle_res, self.motor_res, 1.0 if self.quantize else 0.0, self._kt,
+            k_light, l0_light, k_medium, l0_medium,
+        )  # fmt: skip
+
+    def compiled_stretch(self, eso, mpc, periods, noise, buf, keys):
+        """Recording and physics between Python's ticks, compiled (``stand_kernel``)."""
+        from aafo_bench.stand_kernel import StandStretch
+
+        return StandStretch(self, eso, mpc, periods, buf, keys)

@@ -173,3 +173,45 @@ def test_the_loops_spring_torque_is_the_tested_one():
         assert sim.disturbance_torque() == pytest.approx(
             float(spring_torques(sim.model, sim.data).sum()), rel=1e-12, abs=1e-12
         )
+
+
+STAND_LOOPS = {
+    "mpc+eso, medium springs, sensor noise": dict(
+        controller={"kind": "mpc"}, springs="medium", sensors={"angle_noise_rad": 1e-3}
+    ),
+    "pd, no eso, heavy springs, ideal encoders": dict(
+        controller={"kind": "pd"}, eso={"enabled": False}, springs="heavy", quantize=False
+    ),
+    "pd+eso velocity, light springs, 400 Hz samples": dict(
+        controller={"kind": "pd", "use_eso_velocity": True},
+        springs="light",
+        metrics={"sample_hz": 400.0, "frame_hz": 40.0, "settle_s": 0.1},
+    ),
+}
+
+
+@pytest.mark.parametrize("case", STAND_LOOPS)
+def test_the_compiled_stand_loop_repeats_the_python_loop_bit_for_bit(case):
+    """``plant.loop_backend: numba`` (stand_kernel) against the plain loop, the reference.
+
+    The kernel records the samples between Python's ticks, with the arithmetic of
+    ``StandSim.observe``, ``disturbance_torque`` and ``sample``, which are checked above
+    against MuJoCo's own forces.
+    """
+    from aafo_bench.runner import run
+    from aafo_bench.scenario import Scenario
+
+    kw = dict(STAND_LOOPS[case])
+    springs, quantize = kw.pop("springs"), kw.pop("quantize", True)
+    kw.setdefault("eso", {"enabled": True})
+
+    def go(backend):
+        plant = {"kind": "stand", "springs": springs, "quantize_encoders": quantize,
+                 "loop_backend": backend}  # fmt: skip
+        return run(Scenario(name="s", duration_s=0.5, plant=plant, seed=4, **kw))
+
+    ref, fast = go("python"), go("numba")
+    assert fast.samples.keys() == ref.samples.keys()
+    for k in ref.samples:
+        assert fast.samples[k].tobytes() == ref.samples[k].tobytes(), k
+    assert fast.frames["xpos"].tobytes() == ref.frames["xpos"].tobytes()

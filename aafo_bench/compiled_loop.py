@@ -1,0 +1,57 @@
+"""What the compiled stretches of the loop share (``ankle_kernel``, ``stand_kernel``).
+
+A stretch runs the loop's events at the ticks strictly between two ticks where Python
+must act (controller and frame ticks, and on the stand the ESO's, whose DN-SEA command is
+Python). It repeats the Python loop's arithmetic in the same order, so the two give the
+same runs; ``plant.loop_backend: python`` runs the plain loop, the reference.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# The loop's scalars, shared with a kernel in one float64 array (read and written).
+U, U_D, TAU_A, TAU_SUM, ANGLE, VELOCITY, MPC_COST, MPC_ITERATIONS = range(8)
+N_SCALARS = 8
+
+
+def row_index(keys, signals) -> np.ndarray:
+    """Row in the recording of each of ``signals`` (-1 where it is not recorded)."""
+    keys = list(keys)
+    return np.array([keys.index(k) if k in keys else -1 for k in signals], dtype=np.int64)
+
+
+class CompiledStretch:
+    """A kernel bound to one plant, its observer, its MPC and the loop's recording.
+
+    Subclasses implement ``_advance``; the plant's ``compiled_events`` names the loop's
+    events the kernel runs in between (the loop stops only at the others).
+
+    Args:
+        eso: the loop's ``ExtendedStateObserver`` or None; its state is copied in and out.
+        mpc: the loop's MPC or None (its last cost and iterations are recorded).
+    """
+
+    def __init__(self, eso, mpc) -> None:
+        self._eso, self._mpc = eso, mpc
+        self._s = np.zeros(N_SCALARS)
+        self._z = np.zeros(3)
+
+    def _advance(self, s, z, tick: int, tick_end: int, i_smp: int) -> tuple[int, int]:
+        raise NotImplementedError
+
+    def __call__(self, tick, tick_end, i_smp, u, u_d, tau_a, tau_sum, angle, velocity):
+        """Run the kernel; returns ``(tick, i_smp, u_d, tau_a, tau_sum, angle, velocity)``."""
+        s, z, eso = self._s, self._z, self._eso
+        s[U], s[U_D], s[TAU_A], s[TAU_SUM], s[ANGLE], s[VELOCITY] = (
+            u, u_d, tau_a, tau_sum, angle, velocity
+        )  # fmt: skip
+        if self._mpc is not None:
+            s[MPC_COST], s[MPC_ITERATIONS] = self._mpc.last.cost, self._mpc.last.iterations
+        if eso is not None:
+            z[0], z[1], z[2] = eso.state
+        tick, i_smp = self._advance(s, z, tick, tick_end, i_smp)
+        if eso is not None:
+            eso.state = z
+        return (tick, i_smp, float(s[U_D]), float(s[TAU_A]), float(s[TAU_SUM]),
+                float(s[ANGLE]), float(s[VELOCITY]))  # fmt: skip

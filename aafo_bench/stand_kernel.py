@@ -1,0 +1,137 @@
+"""The compiled stretch of the stand's loop: recording and physics between Python's ticks.
+
+The stand records at 500 Hz (``metrics.sample_hz`` of scenarios/table2) while its
+controllers act at 100 and 200 Hz, and its 50 us physics step is the motor's 20 kHz PD.
+Between two controller, ESO or frame ticks this kernel steps the physics (MuJoCo's own
+``mj_step``, ``aafo_bench.mj_native``) and records every sample in between, with the same
+arithmetic as ``StandSim.observe``, ``StandSim.disturbance_torque`` and
+``StandSim.sample``: the ankle encoder, the spring torques, the motor's encoder, current
+and torque, link b's deflection and the loop-closure error. The ESO and the DN-SEA command
+stay in Python, at their own ticks. ``tests/test_stand.py`` checks that the two loops give
+the same runs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from aafo_bench.compiled_loop import (
+    MPC_COST,
+    MPC_ITERATIONS,
+    TAU_A,
+    TAU_SUM,
+    U_D,
+    VELOCITY,
+    CompiledStretch,
+    U,
+    row_index,
+)
+from aafo_bench.mj_native import mj_step as _mj_step
+
+ROW_SIGNALS = ("angle", "velocity", "u", "u_d", "tau_a", "tau_dist", "eso_z1", "eso_z2",
+               "eso_z3", "mpc_cost", "mpc_iterations", "true_angle_rad", "motor_command_rad",
+               "motor_angle_rad", "motor_current_a", "motor_torque_nm", "spring_light_nm",
+               "spring_medium_nm", "link_b_deflection_m", "closure_error_m")  # fmt: skip
+# Layout of the index vector: qpos address of the ankle and of link b's spring, the motor
+# actuator, the sites link_b_tip, rocker_tip, spring_anchor_foot, spring_anchor_top, and
+# the ankle joint (its anchor is the pivot).
+Q_ANKLE, Q_SPRING, ACT, TIP_B, TIP_R, ANCHOR_FOOT, ANCHOR_TOP, JNT_ANKLE = range(8)
+# Layout of the constants: encoder resolutions [rad], quantise (1.0 or 0.0), Kt [N m / A],
+# then stiffness [N/m] and rest length [m] of the light and the medium spring.
+ANKLE_RES, MOTOR_RES, QUANTIZE, KT, K_LIGHT, L0_LIGHT, K_MEDIUM, L0_MEDIUM = range(8)
+
+
+@njit(cache=True)
+def _encoder(angle, res, quantize):
+    """``StandSim._encoder``: Python's ``round`` gives an int, which has no -0 (hence + 0.0)."""
+    return (np.rint(angle / res) + 0.0) * res if quantize else angle
+
+
+@njit(cache=True)
+def advance(m_addr, d_addr, qpos, ctrl, act_length, act_force, site_xpos, xanchor, ix, c,
+            buf, rows, s, z, tick, tick_end, p_eso, p_smp, i_smp):  # fmt: skip
+    """Step from ``tick`` to ``tick_end``, recording each sample tick in between.
+
+    Args:
+        m_addr, d_addr: ``MjModel._address``, ``MjData._address``.
+        qpos, ctrl, act_length, act_force, site_xpos, xanchor: ``MjData`` arrays.
+        ix, c: the index and constant vectors (layouts above).
+        buf, rows: the recording and the row of each of ``ROW_SIGNALS`` (-1: absent).
+        s: the loop's scalars (``compiled_loop``); ``TAU_SUM`` accumulates here.
+        z: the ESO's state (held in between) [rad, rad/s, rad/s^2].
+        tick, tick_end: physics-step indices [-].
+        p_eso, p_smp: ESO (0 without) and sample periods [physics steps].
+        i_smp: index of the next sample.
+
+    Returns:
+        ``(tick_end, i_smp)``.
+    """
+    tau_a, tau_sum = s[TAU_A], s[TAU_SUM]
+    t = tick
+    while True:
+        k = min(p_smp - t % p_smp, tick_end - t)
+        for _ in range(k):
+            _mj_step(m_addr, d_addr)
+        if p_eso > 0:
+            tau_sum += tau_a * k
+        t += k
+        if t >= tick_end:
+            break
+        quantize = c[QUANTIZE] != 0.0
+        foot, top, pivot = (
+            site_xpos[ix[ANCHOR_FOOT]],
+            site_xpos[ix[ANCHOR_TOP]],
+            xanchor[ix[JNT_ANKLE]],
+        )
+        fx, fz = foot[0], foot[2]
+        dx, dz = top[0] - fx, top[2] - fz
+        length = math.hypot(dx, dz)
+        rx, rz = fx - pivot[0], fz - pivot[2]
+        arm = (rx * dz - rz * dx) / length
+        light = c[K_LIGHT] * max(length - c[L0_LIGHT], 0.0) * arm
+        medium = c[K_MEDIUM] * max(length - c[L0_MEDIUM], 0.0) * arm
+        tip_b, tip_r = site_xpos[ix[TIP_B]], site_xpos[ix[TIP_R]]
+        g0, g1, g2 = tip_b[0] - tip_r[0], tip_b[1] - tip_r[1], tip_b[2] - tip_r[2]
+        force = act_force[ix[ACT]]
+        values = (
+            _encoder(qpos[ix[Q_ANKLE]], c[ANKLE_RES], quantize), s[VELOCITY], s[U], s[U_D],
+            tau_a, light + medium, z[0], z[1], z[2], s[MPC_COST], s[MPC_ITERATIONS],
+            qpos[ix[Q_ANKLE]], ctrl[ix[ACT]], _encoder(act_length[ix[ACT]], c[MOTOR_RES], quantize),
+            force / c[KT], force, light, medium, qpos[ix[Q_SPRING]],
+            math.sqrt(g0 * g0 + g1 * g1 + g2 * g2),
+        )  # fmt: skip
+        for j in range(rows.size):
+            if rows[j] >= 0:
+                buf[rows[j], i_smp] = values[j]
+        i_smp += 1
+    s[TAU_SUM] = tau_sum
+    return t, i_smp
+
+
+class StandStretch(CompiledStretch):
+    """``advance`` bound to one ``StandSim`` and the loop's recording.
+
+    Args:
+        sim: the ``StandSim`` (its model, data, encoders and spring constants).
+        eso: the loop's ``ExtendedStateObserver`` or None.
+        mpc: the loop's MPC or None.
+        periods: ``(p_eso, p_apply, p_dist, p_smp)`` [physics steps].
+        buf: the recording (one row per signal); keys: the signal of each row.
+    """
+
+    def __init__(self, sim, eso, mpc, periods, buf, keys) -> None:
+        super().__init__(eso, mpc)
+        m, d = sim.model, sim.data
+        self._keep = (m, d)
+        ix = np.array(sim.kernel_indices(), dtype=np.int64)
+        c = np.array(sim.kernel_constants(), dtype=np.float64)
+        self._head = (m._address, d._address, d.qpos, d.ctrl, d.actuator_length,
+                      d.actuator_force, d.site_xpos, d.xanchor, ix, c, buf,
+                      row_index(keys, ROW_SIGNALS))  # fmt: skip
+        self._p_eso, self._p_smp = int(periods[0]), int(periods[3])
+
+    def _advance(self, s, z, tick, tick_end, i_smp):
+        return advance(*self._head, s, z, tick, tick_end, self._p_eso, self._p_smp, i_smp)
