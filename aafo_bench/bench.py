@@ -134,8 +134,13 @@ def time_eso_pd(sc, n: int = 20000) -> tuple[dict, dict]:
     return _stats(np.asarray(t_eso) / 1e3), _stats(np.asarray(t_pd) / 1e3)
 
 
-def overhead_ratio(path: Path) -> dict[str, float]:
-    """Co-simulation wall time over bare ``mj_step`` of the same model for the same time."""
+def overhead_ratio(path: Path, repeat: int = 3) -> dict[str, float]:
+    """Co-simulation wall time over bare ``mj_step`` of the same model for the same time.
+
+    Each is the median of ``repeat`` runs, the two interleaved so that a slow spell of the
+    machine hits both; the bare run steps a freshly built plant (the scenario's model and
+    timestep) with zero inputs and no controllers.
+    """
     sc = load_scenario(path)
     run(
         sc.model_copy(
@@ -145,21 +150,26 @@ def overhead_ratio(path: Path) -> dict[str, float]:
             }
         )
     )
-    cosim = run(sc).wall_time_s
     nominal = nominal_params(sc)
     gait = gait_of(sc)
-    plant = make_plant(sc, nominal, gait, make_reference(sc.reference, gait))
-    m, d = plant.model, plant.data
     n = round(sc.duration_s / sc.plant.timestep_s)
-    t0 = time.perf_counter()
-    mujoco.mj_step(m, d, nstep=n)
-    bare = time.perf_counter() - t0
+    cosims, bares = [], []
+    for _ in range(repeat):
+        cosims.append(run(sc).wall_time_s)
+        plant = make_plant(sc, nominal, gait, make_reference(sc.reference, gait))
+        t0 = time.perf_counter()
+        mujoco.mj_step(plant.model, plant.data, nstep=n)
+        bares.append(time.perf_counter() - t0)
+    cosim, bare = float(np.median(cosims)), float(np.median(bares))
     return {
         "cosim_s": cosim,
         "bare_mujoco_s": bare,
         "ratio": cosim / bare,
         "scenario": sc.name,
         "steps": n,
+        "repeats": repeat,
+        "cosim_s_each": cosims,
+        "bare_mujoco_s_each": bares,
     }
 
 
@@ -180,6 +190,7 @@ def run_bench(quick: bool = False) -> dict:
     mpc_py = time_mpc(sc, stages[: 60 if quick else None], "python", repeat=1)
     eso, pd = time_eso_pd(sc)
     gap = optimality_gap(sc, stages[:: 8 if quick else 1])
+    reps = 1 if quick else 3
     out = {
         "machine": {
             "cpu": platform.processor() or platform.machine(),
@@ -193,9 +204,9 @@ def run_bench(quick: bool = False) -> dict:
         "paper_us": TIMING_US,
         "optimality_gap": gap,
         "cosim_overhead": {
-            "table1": overhead_ratio(root / TABLE1_CASE),
-            "table1_no_eso": overhead_ratio(root / TABLE1_NO_ESO_CASE),
-            "table2": overhead_ratio(root / TABLE2_CASE),
+            "table1": overhead_ratio(root / TABLE1_CASE, reps),
+            "table1_no_eso": overhead_ratio(root / TABLE1_NO_ESO_CASE, reps),
+            "table2": overhead_ratio(root / TABLE2_CASE, reps),
         },
     }
     out["cosim_overhead_ratio"] = {k: v["ratio"] for k, v in out["cosim_overhead"].items()}

@@ -136,6 +136,8 @@ def run(sc: Scenario, progress=None) -> RunResult:
     p_dist = p_dist or n_total + 1  # a plant that applies its own disturbance: tick 0 only
     p_min = min(periods)
     uniform = all(p % p_min == 0 for p in periods)  # then every event is p_min ticks apart
+    if uniform and all(named[e] % p_min == 0 for e in inner):
+        inner = ()  # they all fall on Python's ticks: the kernel would only step in between
 
     wall0 = time.perf_counter()
     # Everything that is a known function of time is evaluated once, vectorised.

@@ -5,7 +5,12 @@
      foot's weight torque is part of what the ESO estimates on a real device). -->
 <mujoco model="ankle_1dof">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.0001" integrator="RK4" gravity="0 0 0"/>
+  <!-- Eq. 1 has no contacts and no constraints (the geoms are visual only, the hinge has no
+       limit): their pipeline is switched off, which saves a fifth of each RK4 step and
+       changes nothing (tests/test_plant.py runs with it on and compares bits). -->
+  <option timestep="0.0001" integrator="RK4" gravity="0 0 0">
+    <flag contact="disable" constraint="disable"/>
+  </option>
   <visual>
     <global offwidth="800" offheight="600"/>
   </visual>

@@ -1,4 +1,4 @@
-"""The MuJoCo ankle against scipy's solution of eq. 1, and the model contract."""
+"""The MuJoCo ankle against the exact solution of eq. 1 and an analytic oscillator; the contract."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 
 from aafo_bench.params import NOMINAL_ANKLE, PME_FACTORS, true_ankle
 from aafo_bench.plant import ACT_DISTURBANCE, ACT_TORQUE, ankle_model
@@ -31,23 +31,31 @@ def _simulate_mujoco(params, dt, t_end, torque, dist, x0=(0.05, -0.3)):
 
 
 @pytest.mark.parametrize("variant", ["nominal", "pme1", "pme2"])
-def test_mujoco_matches_scipy_solution_of_eq1(variant):
-    """J th'' + B th' + K th = tau_a + tau_dist, integrated by scipy at tight tolerance."""
+def test_mujoco_matches_the_exact_solution_of_eq1(variant):
+    """J th'' + B th' + K th = tau_a + tau_dist under inputs held over each physics step.
+
+    With the inputs constant over a step, eq. 1 has an exact solution from step to step:
+    x+ = e^(A dt) x + A^-1 (e^(A dt) - I) b u, here computed with scipy's ``expm`` of the
+    augmented matrix [[A, b], [0, 0]] (independent of MuJoCo and of the bench's own ZOH).
+    """
     p = true_ankle(variant)
     dt = 1e-4
-    # Piecewise-constant inputs on the physics grid (as the bench holds them) for a fair
-    # comparison: torque steps every 1 ms, disturbance a 3 Hz sine held per step.
-    torque = lambda t: 2.0 * np.sign(np.sin(2 * np.pi * 4 * (np.floor(t / 1e-3) * 1e-3)))  # noqa: E731
+    # torque steps every 1 ms, disturbance a 3 Hz sine held per step (as the bench holds them)
+    torque = lambda t: 2.0 * np.sign(np.sin(2 * np.pi * 4 * (np.floor(t / 1e-3 + 1e-9) * 1e-3)))  # noqa: E731
     dist = lambda t: -1.5 * np.sin(2 * np.pi * 3 * (np.floor(t / dt + 1e-9) * dt))  # noqa: E731
     t, x = _simulate_mujoco(p, dt, 0.5, torque, dist)
 
-    def rhs(tt, y):
-        return [y[1], (torque(tt) + dist(tt) - p.damping * y[1] - p.stiffness * y[0]) / p.inertia]
-
-    sol = solve_ivp(rhs, (0, 0.5), [0.05, -0.3], t_eval=t, rtol=1e-10, atol=1e-12, max_step=dt)
-    err = np.abs(sol.y[0] - x[:, 0])
-    assert err.max() < 1e-5, err.max()  # [rad]; the inputs jump, so scipy sees kinks too
-    assert np.abs(sol.y[1] - x[:, 1]).max() < 2e-3  # [rad/s]
+    aug = np.zeros((3, 3))
+    aug[0, 1] = 1.0
+    aug[1] = [-p.stiffness / p.inertia, -p.damping / p.inertia, 1.0 / p.inertia]
+    step = expm(aug * dt)  # [[e^(A dt), integral of e^(A s) b ds], [0, 1]]
+    exact = np.empty_like(x)
+    exact[0] = x[0]
+    for i in range(t.size - 1):
+        u = torque(t[i]) + dist(t[i])
+        exact[i + 1] = step[:2, :2] @ exact[i] + step[:2, 2] * u
+    assert np.abs(exact[:, 0] - x[:, 0]).max() < 1e-10  # [rad]
+    assert np.abs(exact[:, 1] - x[:, 1]).max() < 1e-8  # [rad/s]
 
 
 def test_free_response_matches_analytic_damped_oscillator():
@@ -85,3 +93,35 @@ def test_pme_variants_scale_the_true_plant():
 @pytest.mark.parametrize("xml", sorted(MODELS.glob("*.xml")), ids=lambda p: p.name)
 def test_every_mjcf_element_has_a_name(xml):
     assert unnamed_elements(ET.parse(xml).getroot()) == []
+
+
+def test_switching_off_the_contact_and_constraint_pipeline_changes_nothing(monkeypatch):
+    """The model has nothing for them to act on, so a run with them on is bit-identical."""
+    from aafo_bench import runner
+    from aafo_bench.plant import ankle_spec
+    from aafo_bench.scenario import Scenario
+
+    m = ankle_model(NOMINAL_ANKLE, 1e-4)
+    assert m.neq == 0 and not m.jnt_limited.any() and not m.geom_contype.any()
+    assert not m.geom_conaffinity.any()
+    off = mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    assert m.opt.disableflags & off == off
+
+    def with_pipeline(params, timestep):
+        spec = ankle_spec(params, timestep)
+        spec.option.disableflags &= ~off
+        return spec.compile()
+
+    sc = Scenario(
+        name="p",
+        duration_s=0.3,
+        controller={"kind": "mpc"},
+        eso={"enabled": True, "rate_hz": 10000.0},
+        disturbance={"kind": "gait"},
+    )
+    a = runner.run(sc)
+    monkeypatch.setattr(runner, "ankle_model", with_pipeline)
+    b = runner.run(sc)
+    assert b.model.opt.disableflags & off == 0
+    for k in a.samples:
+        assert a.samples[k].tobytes() == b.samples[k].tobytes(), k
