@@ -134,7 +134,7 @@ def time_eso_pd(sc, n: int = 20000) -> tuple[dict, dict]:
     return _stats(np.asarray(t_eso) / 1e3), _stats(np.asarray(t_pd) / 1e3)
 
 
-def overhead_ratio(path: Path, repeat: int = 3) -> dict[str, float]:
+def overhead_ratio(path: Path, repeat: int = 5) -> dict[str, float]:
     """Co-simulation wall time over bare ``mj_step`` of the same model for the same time.
 
     Each is the median of ``repeat`` runs, the two interleaved so that a slow spell of the
@@ -190,7 +190,7 @@ def run_bench(quick: bool = False) -> dict:
     mpc_py = time_mpc(sc, stages[: 60 if quick else None], "python", repeat=1)
     eso, pd = time_eso_pd(sc)
     gap = optimality_gap(sc, stages[:: 8 if quick else 1])
-    reps = 1 if quick else 3
+    reps = 1 if quick else 5
     out = {
         "machine": {
             "cpu": platform.processor() or platform.machine(),

@@ -49,13 +49,18 @@ def test_compiled_solves_match_the_reference_to_1e_9():
 
 @pytest.mark.parametrize("disturbance", ["none", "gait"])
 def test_table1_runs_are_unchanged_by_the_compiled_backend(disturbance):
-    """The guard of issue 5: the speed-up leaves the runs the same to 1e-9."""
+    """The guard of issue 5: the speed-ups leave the runs the same to 1e-9.
+
+    The reference end to end (Python MPC, Python loop) against everything compiled (the
+    MPC kernels and the loop's kernel, ``aafo_bench.ankle_kernel``).
+    """
 
     def go(backend):
         return run(
             Scenario(
                 name="k",
                 duration_s=0.6,
+                plant={"loop_backend": backend},
                 controller={"kind": "mpc", "backend": backend},
                 eso={"enabled": True, "rate_hz": 10000.0, "alphas": [1.0, 0.5, 0.25]},
                 disturbance={"kind": disturbance},
