@@ -7,6 +7,7 @@ the ``timing_us`` of ordinary runs (metrics.json) keep it on.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import os
 import platform
@@ -22,7 +23,7 @@ from aafo_bench.loader import load_all, load_scenario
 from aafo_bench.paper import TIMING_US
 from aafo_bench.reference import make_reference
 from aafo_bench.resources import scenarios_dir
-from aafo_bench.runner import gait_of, make_plant, nominal_params, run
+from aafo_bench.runner import gait_of, make_plant, nominal_params, one_blas_thread, run
 from controllers.initial_horizon import initial_horizon
 from controllers.mpc_exact import ExactSolver
 from controllers.mpc_problem import Stage
@@ -30,6 +31,27 @@ from controllers.mpc_problem import Stage
 TABLE1_CASE = "table1/mpc_eso__gait.yaml"
 TABLE1_NO_ESO_CASE = "table1/mpc__gait.yaml"  # same controller, no per-step observer
 TABLE2_CASE = "table2/mpc_eso__heavy.yaml"
+
+
+@contextlib.contextmanager
+def one_core():
+    """Pin the timing thread to one core, with BLAS on one thread (where the OS allows it).
+
+    Idle BLAS workers spin after a call and, on this project's 2-vCPU VM, take the timing
+    thread's core or its sibling: runs then come in two speed modes ~15 % apart, and single
+    calls lose a whole 4 ms scheduler tick. The table regeneration runs unpinned, on every
+    core (each run limits BLAS itself, ``runner.run``).
+    """
+    with one_blas_thread():
+        if not hasattr(os, "sched_setaffinity"):
+            yield None
+            return
+        cores = os.sched_getaffinity(0)
+        os.sched_setaffinity(0, {min(cores)})
+        try:
+            yield min(cores)
+        finally:
+            os.sched_setaffinity(0, cores)
 
 
 def _stats(us: np.ndarray) -> dict[str, float]:
@@ -193,11 +215,17 @@ def run_bench(quick: bool = False) -> dict:
     """Every measurement of ``aafo-bench bench``."""
     root = scenarios_dir()
     stages, sc = mpc_stages(root / TABLE1_CASE)
-    mpc_fast = time_mpc(sc, stages, "numba")
-    mpc_py = time_mpc(sc, stages[: 60 if quick else None], "python", repeat=1)
-    eso, pd = time_eso_pd(sc)
-    gap = optimality_gap(sc, stages[:: 8 if quick else 1])
     reps = 1 if quick else 5
+    with one_core() as core:
+        mpc_fast = time_mpc(sc, stages, "numba")
+        mpc_py = time_mpc(sc, stages[: 60 if quick else None], "python", repeat=1)
+        eso, pd = time_eso_pd(sc)
+        overhead = {
+            "table1": overhead_ratio(root / TABLE1_CASE, reps),
+            "table1_no_eso": overhead_ratio(root / TABLE1_NO_ESO_CASE, reps),
+            "table2": overhead_ratio(root / TABLE2_CASE, reps),
+        }
+    gap = optimality_gap(sc, stages[:: 8 if quick else 1])
     out = {
         "machine": {
             "cpu": platform.processor() or platform.machine(),
@@ -210,11 +238,8 @@ def run_bench(quick: bool = False) -> dict:
         "pd_update_us": pd,
         "paper_us": TIMING_US,
         "optimality_gap": gap,
-        "cosim_overhead": {
-            "table1": overhead_ratio(root / TABLE1_CASE, reps),
-            "table1_no_eso": overhead_ratio(root / TABLE1_NO_ESO_CASE, reps),
-            "table2": overhead_ratio(root / TABLE2_CASE, reps),
-        },
+        "timed_on_core": core,
+        "cosim_overhead": overhead,
     }
     out["cosim_overhead_ratio"] = {k: v["ratio"] for k, v in out["cosim_overhead"].items()}
     out["tables_regen_s"] = None if quick else tables_regen()
@@ -227,7 +252,7 @@ def format_bench(b: dict) -> str:
     m, mp = b["mpc_solve_us"], b["mpc_solve_us_python_reference"]
     lines = [
         f"machine: {b['machine']['cpu']}, {b['machine']['cores']} cores, "
-        f"Python {b['machine']['python']}",
+        f"Python {b['machine']['python']}; timings pinned to core {b['timed_on_core']}",
         "per call [us]            mean      std      max   | paper C++ mean / std / max",
         f"MPC (numba kernel)  {m['mean']:9.2f}{m['std']:9.2f}{m['max']:9.1f}   | "
         f"{p['mpc']['mean']} / {p['mpc']['std']} / {p['mpc']['max']}   (target <= 20 / - / 100)",

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from aafo_bench.controllers_factory import Controllers, build_controllers
 from aafo_bench.disturbances import make_disturbance
@@ -101,8 +102,19 @@ def make_plant(sc: Scenario, nominal: AnkleParams, gait: GaitReference, ref):
     return AnkleSim(sc, true, make_disturbance(sc.disturbance, gait))
 
 
+# The loop is one thread. BLAS's worker threads, woken by the vectorised set-up, spin
+# after each call; on a 2-vCPU machine they take the main thread's core sibling, or a
+# parallel run's core, and slow runs by ~15 % at random. Every run limits BLAS to one thread.
+_THREADPOOLS = ThreadpoolController()
+
+
+def one_blas_thread():
+    """Context manager: BLAS limited to one thread inside, restored on exit."""
+    return _THREADPOOLS.limit(limits=1, user_api="blas")
+
+
 def run(sc: Scenario, progress=None) -> RunResult:
-    """Run one scenario.
+    """Run one scenario (with BLAS limited to one thread, restored afterwards).
 
     Args:
         sc: a validated scenario.
@@ -111,6 +123,11 @@ def run(sc: Scenario, progress=None) -> RunResult:
     Returns:
         The sampled signals and per-call controller timings.
     """
+    with one_blas_thread():
+        return _run(sc, progress)
+
+
+def _run(sc: Scenario, progress) -> RunResult:
     nominal = nominal_params(sc)
     gait = gait_of(sc)
     ref = make_reference(sc.reference, gait)
