@@ -135,3 +135,23 @@ def test_both_loops_report_progress_about_20_times():
         run(_scenario(duration_s=1.0, plant={"loop_backend": backend}), progress=seen.append)
         assert 19 <= len(seen) <= 21 and seen[0] == 0.0 and seen[-1] >= 0.9, backend
         assert np.all(np.diff(seen) > 0.04), backend
+
+
+def test_a_run_limits_blas_to_one_thread_and_restores_the_callers_setting(monkeypatch):
+    from threadpoolctl import threadpool_info
+
+    from aafo_bench import runner
+
+    before = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+    assert before, "numpy's BLAS is not visible to threadpoolctl"
+    seen = []
+    original = runner._run
+
+    def spy(sc, progress):
+        seen.append([p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"])
+        return original(sc, progress)
+
+    monkeypatch.setattr(runner, "_run", spy)
+    runner.run(_scenario(duration_s=0.05))
+    assert seen and all(n == 1 for n in seen[0])
+    assert [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"] == before
