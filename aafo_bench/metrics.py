@@ -10,16 +10,27 @@ from aafo_bench import __version__
 from aafo_bench.runner import RunResult
 
 
-def timing_stats(ns: np.ndarray) -> dict[str, float]:
-    """Mean, standard deviation and maximum of per-call times, in microseconds."""
+def timing_stats(ns: np.ndarray, budget_us: float) -> dict[str, float]:
+    """Per-call times in microseconds, against the part's real-time budget.
+
+    Args:
+        ns: per-call wall times [ns].
+        budget_us: the part's period, the time it has on a device before its next call [us].
+
+    Returns:
+        ``mean``, ``std``, ``max`` [us], ``calls``, ``budget_us`` and ``over_budget`` (the
+        calls that took longer than their period).
+    """
     us = np.asarray(ns, dtype=float) / 1e3
+    out = {"budget_us": float(budget_us), "over_budget": int(np.sum(us > budget_us))}
     if us.size == 0:
-        return {"mean": 0.0, "std": 0.0, "max": 0.0, "calls": 0}
+        return {"mean": 0.0, "std": 0.0, "max": 0.0, "calls": 0, **out}
     return {
         "mean": float(us.mean()),
         "std": float(us.std()),
         "max": float(us.max()),
         "calls": int(us.size),
+        **out,
     }
 
 
@@ -67,7 +78,10 @@ def compute_metrics(result: RunResult) -> dict[str, Any]:
         "sim_time_s": float(sc.duration_s),
         "wall_time_s": float(result.wall_time_s),
         "realtime_factor": float(sc.duration_s / max(result.wall_time_s, 1e-12)),
-        "timing_us": {k: timing_stats(v) for k, v in result.timing_ns.items()},
+        "timing_us": {
+            k: timing_stats(v, 1e6 / (sc.eso.rate_hz if k == "eso" else sc.controller.rate_hz))
+            for k, v in result.timing_ns.items()
+        },
         "aafo_bench_version": __version__,
     }
     if "motor_current_a" in s:

@@ -92,6 +92,11 @@ class CompiledMPCController(MPCController):
         self._q, self._r, self._s = problem.q, problem.r, problem.s
         sv = self.solver
         self._settings = (sv.iterations, sv.newton_iterations, sv.eta, sv.lam, sv.gamma0)
+        # Load (or compile) the kernels now, as a device would before entering its control
+        # loop, so that the first timed solve is not numba's start-up. Pure functions: no
+        # state is left behind.
+        self.step(0.0, 0.0, np.zeros(problem.n))
+        self.last = None
 
     def step(self, angle: float, velocity: float, ref: np.ndarray, u_d: float = 0.0) -> float:
         """One MPC update (see ``MPCController.step``)."""

@@ -6,7 +6,7 @@
 <mujoco model="ankle_1dof">
   <compiler angle="radian" autolimits="true"/>
   <!-- Eq. 1 has no contacts and no constraints (the geoms are visual only, the hinge has no
-       limit): their pipeline is switched off, which saves a fifth of each RK4 step and
+       limit): their pipeline is switched off, which saves a quarter of each RK4 step and
        changes nothing (tests/test_plant.py runs with it on and compares bits). -->
   <option timestep="0.0001" integrator="RK4" gravity="0 0 0">
     <flag contact="disable" constraint="disable"/>
