@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from aafo_bench import compiled_loop, mj_native
 from aafo_bench.compiled_loop import (
     ANGLE,
     MPC_COST,
@@ -29,6 +30,7 @@ from aafo_bench.compiled_loop import (
     VELOCITY,
     CompiledStretch,
     U,
+    refresh_cache,
     row_index,
 )
 from aafo_bench.mj_native import mj_step as _mj_step
@@ -98,6 +100,9 @@ def advance(m_addr, d_addr, qpos, qvel, ctrl_torque, ctrl_dist, z, pe, noise, di
             i_smp += 1
     s[U_D], s[TAU_A], s[TAU_SUM], s[ANGLE], s[VELOCITY] = u_d, tau_a, tau_sum, angle, velocity
     return t, i_smp
+
+
+refresh_cache(advance, eso_kernel.__file__, compiled_loop.__file__, mj_native.__file__)
 
 
 class AnkleStretch(CompiledStretch):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import gc
+import math
 import os
 import platform
 import time
@@ -163,12 +164,38 @@ def time_eso_pd(sc, n: int = 20000) -> tuple[dict, dict]:
     return _stats(np.asarray(t_eso) / 1e3), _stats(np.asarray(t_pd) / 1e3)
 
 
+def time_eso_kernel(sc, n: int = 20000, repeat: int = 5) -> dict[str, float]:
+    """Per-update time [us] of the ESO inside compiled code (``eso_kernel.update_many``).
+
+    The observer as the compiled loop runs it between controller ticks: ``n`` updates in one
+    call, the fastest of ``repeat`` calls divided by ``n``.
+    """
+    from controllers import eso_kernel
+
+    ctl = build_controllers(
+        sc.model_copy(update={"eso": sc.eso.model_copy(update={"enabled": True})}),
+        nominal_params(sc),
+    )
+    p = eso_kernel.pack_params(ctl.eso)
+    rng = np.random.default_rng(0)
+    angles, taus = rng.normal(0, 0.01, n), rng.normal(0, 5.0, n)
+    eso_kernel.update_many(np.zeros(3), p, angles[:10], taus[:10])  # load the kernel
+    best = math.inf
+    for _ in range(repeat):
+        z = np.zeros(3)
+        t0 = time.perf_counter_ns()
+        eso_kernel.update_many(z, p, angles, taus)
+        best = min(best, time.perf_counter_ns() - t0)
+    return {"mean": best / n / 1e3, "updates": n, "alphas": list(sc.eso.alphas)}
+
+
 def overhead_ratio(path: Path, repeat: int = 5) -> dict[str, float]:
     """Co-simulation wall time over bare ``mj_step`` of the same model for the same time.
 
     Each is the median of ``repeat`` runs, the two interleaved so that a slow spell of the
-    machine hits both; the bare run steps a freshly built plant (the scenario's model and
-    timestep) with zero inputs and no controllers.
+    machine hits both. The bare run steps a freshly built plant (the scenario's model and
+    timestep) from the run's initial state, as ``plant.reset`` leaves it, with its inputs
+    held and no controllers.
     """
     sc = load_scenario(path)
     run(
@@ -185,7 +212,11 @@ def overhead_ratio(path: Path, repeat: int = 5) -> dict[str, float]:
     cosims, bares = [], []
     for _ in range(repeat):
         cosims.append(run(sc).wall_time_s)
-        plant = make_plant(sc, nominal, gait, make_reference(sc.reference, gait))
+        ref = make_reference(sc.reference, gait)
+        plant = make_plant(sc, nominal, gait, ref)
+        # the run's initial state (the stand assembled, its delay line full), inputs held
+        plant.reset(float(np.asarray(ref.angle(np.zeros(1)))[0]),
+                    float(np.asarray(ref.velocity(np.zeros(1)))[0]))  # fmt: skip
         t0 = time.perf_counter()
         mujoco.mj_step(plant.model, plant.data, nstep=n)
         bares.append(time.perf_counter() - t0)
@@ -218,8 +249,9 @@ def run_bench(quick: bool = False) -> dict:
     reps = 1 if quick else 5
     with one_core() as core:
         mpc_fast = time_mpc(sc, stages, "numba")
-        mpc_py = time_mpc(sc, stages[: 60 if quick else None], "python", repeat=1)
+        mpc_py = time_mpc(sc, stages[:: 8 if quick else 1], "python")
         eso, pd = time_eso_pd(sc)
+        eso_compiled = time_eso_kernel(sc)
         overhead = {
             "table1": overhead_ratio(root / TABLE1_CASE, reps),
             "table1_no_eso": overhead_ratio(root / TABLE1_NO_ESO_CASE, reps),
@@ -235,6 +267,7 @@ def run_bench(quick: bool = False) -> dict:
         "mpc_solve_us": mpc_fast,
         "mpc_solve_us_python_reference": mpc_py,
         "eso_update_us": eso,
+        "eso_update_us_compiled": eso_compiled,
         "pd_update_us": pd,
         "paper_us": TIMING_US,
         "optimality_gap": gap,
@@ -252,17 +285,24 @@ def format_bench(b: dict) -> str:
     m, mp = b["mpc_solve_us"], b["mpc_solve_us_python_reference"]
     lines = [
         f"machine: {b['machine']['cpu']}, {b['machine']['cores']} cores, "
-        f"Python {b['machine']['python']}; timings pinned to core {b['timed_on_core']}",
+        f"Python {b['machine']['python']}; timings "
+        + (
+            f"pinned to core {b['timed_on_core']}" if b["timed_on_core"] is not None else "unpinned"
+        ),
         "per call [us]            mean      std      max   | paper C++ mean / std / max",
         f"MPC (numba kernel)  {m['mean']:9.2f}{m['std']:9.2f}{m['max']:9.1f}   | "
         f"{p['mpc']['mean']} / {p['mpc']['std']} / {p['mpc']['max']}   (target <= 20 / - / 100)",
         f"MPC (Python ref.)   {mp['mean']:9.2f}{mp['std']:9.2f}{mp['max']:9.1f}   |",
-        f"  (MPC: per stage the fastest of {m['repeats']} solves; every call of the kernel: mean "
-        f"{m['all_calls']['mean']:.2f}, p99 {m['all_calls']['p99']:.1f}, max "
-        f"{m['all_calls']['max']:.1f}, the OS's interruptions included)",
+        f"MPC, every call     {m['all_calls']['mean']:9.2f}{m['all_calls']['std']:9.2f}"
+        f"{m['all_calls']['max']:9.1f}   | (the rows above: per stage the fastest of "
+        f"{m['repeats']} solves; this row: every call, the OS's interruptions included)",
         f"ESO update          {b['eso_update_us']['mean']:9.2f}"
         f"{b['eso_update_us']['std']:9.2f}{b['eso_update_us']['max']:9.1f}   | "
-        f"{p['eso']['mean']} / {p['eso']['std']} / {p['eso']['max']}   (target <= 5)",
+        f"{p['eso']['mean']} / {p['eso']['std']} / {p['eso']['max']}   (target <= 5; the "
+        "Python observer)",
+        f"ESO, compiled loop  {b['eso_update_us_compiled']['mean']:9.3f}"
+        f"{'':9}{'':9}   | (per update, {b['eso_update_us_compiled']['updates']} in one kernel "
+        "call)",
         f"PD update           {b['pd_update_us']['mean']:9.2f}"
         f"{b['pd_update_us']['std']:9.2f}{b['pd_update_us']['max']:9.1f}   | "
         f"{p['pd']['mean']} / {p['pd']['std']} / {p['pd']['max']}",

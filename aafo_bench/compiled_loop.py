@@ -8,11 +8,66 @@ same runs; ``plant.loop_backend: python`` runs the plain loop, the reference.
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import warnings
+from pathlib import Path
+
 import numpy as np
 
 # The loop's scalars, shared with a kernel in one float64 array (read and written).
 U, U_D, TAU_A, TAU_SUM, ANGLE, VELOCITY, MPC_COST, MPC_ITERATIONS = range(8)
 N_SCALARS = 8
+
+
+@functools.cache
+def available() -> bool:
+    """Whether the kernels can run here: numba can call MuJoCo's ``mj_step``.
+
+    When not (e.g. a MuJoCo built without its shared library beside the bindings), this
+    warns once and the loop runs in Python, which gives the same results, only slower.
+    """
+    try:
+        from aafo_bench import mj_native  # noqa: F401
+    except (ImportError, OSError) as exc:
+        warnings.warn(
+            f"plant.loop_backend numba is not available ({exc}); running the Python loop",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return False
+    return True
+
+
+def refresh_cache(dispatcher, *dependencies: str) -> None:
+    """Drop a kernel's numba cache when a file it compiles in has changed.
+
+    numba checks only the source file of the cached function itself, so a kernel that
+    calls an ``njit`` function of another file, or reads another file's constants, would
+    keep running their old code after an edit. A digest of those files, kept beside the
+    cache, catches that.
+
+    Args:
+        dispatcher: an ``njit(cache=True)`` function.
+        dependencies: the source files it compiles in besides its own.
+    """
+    cache = getattr(dispatcher, "_cache", None)
+    path = getattr(cache, "cache_path", None)
+    if path is None or not hasattr(cache, "flush"):
+        return
+    digest = hashlib.sha256(b"".join(Path(d).read_bytes() for d in dependencies)).hexdigest()
+    func = dispatcher.py_func
+    stamp = Path(path) / f"{func.__module__}.{func.__qualname__}.deps"
+    try:
+        if stamp.read_text() == digest:
+            return
+    except OSError:
+        pass
+    cache.flush()
+    try:
+        stamp.write_text(digest)
+    except OSError:
+        pass
 
 
 def row_index(keys, signals) -> np.ndarray:

@@ -231,19 +231,6 @@ def _log_model(rec, rr, data: dict) -> None:
         )
 
 
-def _call_times(sc, part: str, n: int) -> np.ndarray | None:
-    """Simulated times of the ``n`` per-call timings of ``part``, if the schedule is known."""
-    if n == 0:
-        return None
-    if part == sc.controller.kind:  # called at tick 0, then every control period
-        t = np.arange(n) / sc.controller.rate_hz
-    elif part == "eso" and sc.eso.enabled:  # first update one observer period in
-        t = np.arange(1, n + 1) / sc.eso.rate_hz
-    else:
-        return None
-    return t if t[-1] <= sc.duration_s + 1e-9 else None
-
-
 def _model_parameters(model) -> dict[str, Any]:
     """Physical values of the compiled model, as they ran."""
 
@@ -450,8 +437,8 @@ def _series(result: RunResult) -> list[Series]:
     if "ref" in s and "angle" in s:
         out.append(Series("error/tracking", "reference - actual [rad]", t, s["ref"] - s["angle"]))
     for part, ns in result.timing_ns.items():
-        ts = _call_times(result.scenario, part, len(ns))
-        if ts is not None:
+        ts = result.timing_t.get(part)
+        if ts is not None and len(ts) == len(ns) and len(ns) > 0:
             us = np.asarray(ns, dtype=float) / 1e3
             out.append(Series(f"timing/{part}_us", f"{part} [us]", ts, us, points=True))
     return out

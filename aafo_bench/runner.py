@@ -8,8 +8,11 @@ Functions of time (reference, disturbance) are evaluated vectorised before the l
 Between two events the loop calls ``mj_step(m, d, nstep=k)``, so Python runs only at
 controller, observer, disturbance and sample ticks, never per physics step. On the 1-DOF
 plant (``plant.loop_backend: numba``, the default) the ticks between two controller or
-frame ticks run in a compiled copy of this loop, ``aafo_bench.ankle_kernel``, with the same
-arithmetic in the same order; the Python loop below stays the reference.
+frame ticks run in a compiled copy of this loop, ``aafo_bench.ankle_kernel``; on the stand,
+the recording between controller, ESO and frame ticks does (``aafo_bench.stand_kernel``).
+Both repeat the arithmetic of the Python loop below in the same order; it stays the
+reference. Where the kernels cannot load (no ``libmujoco`` beside the bindings), the loop
+falls back to Python with a warning: the results are the same.
 
 Order at a tick where several events fall: read the sensors; advance the ESO with the
 mean actuator torque it saw over its last period; run the controller; write the actuator
@@ -27,6 +30,7 @@ import mujoco
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from aafo_bench import compiled_loop
 from aafo_bench.controllers_factory import Controllers, build_controllers
 from aafo_bench.disturbances import make_disturbance
 from aafo_bench.gait import GaitReference
@@ -57,7 +61,10 @@ class RunResult:
         scenario: the scenario that ran.
         samples: signal name -> array at ``metrics.sample_hz``: ``SIGNALS``, then
             ``MPC_SIGNALS`` and ``ESO_SIGNALS`` when those run, then the plant's own.
-        timing_ns: controller part ("mpc", "eso", "pd") -> per-call wall times [ns].
+        timing_ns: controller part ("mpc", "eso", "pd") -> per-call wall times [ns], of the
+            calls made from Python (with the compiled loop, the ESO's updates between
+            controller ticks run in the kernel, untimed).
+        timing_t: the same parts -> simulated time of each timed call [s].
         wall_time_s: wall time of the loop [s].
         mpc_initial_costs / mpc_costs: per solve, for the solver's own checks.
         model: the compiled MuJoCo model that ran.
@@ -69,6 +76,7 @@ class RunResult:
     samples: dict[str, np.ndarray]
     timing_ns: dict[str, np.ndarray]
     wall_time_s: float
+    timing_t: dict[str, np.ndarray] = field(default_factory=dict)
     mpc_initial_costs: np.ndarray = field(default_factory=lambda: np.empty(0))
     mpc_costs: np.ndarray = field(default_factory=lambda: np.empty(0))
     model: mujoco.MjModel | None = None
@@ -118,7 +126,9 @@ def run(sc: Scenario, progress=None) -> RunResult:
 
     Args:
         sc: a validated scenario.
-        progress: optional ``callable(fraction)`` called about 20 times over the run.
+        progress: optional ``callable(fraction)``, called at most about 20 times over the
+            run, at ticks where Python runs (with the compiled loop, controller and frame
+            ticks: a short run may see fewer calls).
 
     Returns:
         The sampled signals and per-call controller timings.
@@ -147,6 +157,8 @@ def _run(sc: Scenario, progress) -> RunResult:
     # Compiled: the plant's kernel runs these events at the ticks in between, and Python
     # stops only at the others (always at controller and frame ticks).
     inner = plant.compiled_events if sc.plant.loop_backend == "numba" else ()
+    if inner and not compiled_loop.available():
+        inner = ()
     named = {"eso": p_eso, "disturbance": p_dist, "sample": p_smp}
     every = (p_ctl, p_frm, *(p for name, p in named.items() if name not in inner))
     periods = [p for p in every if p > 0]
@@ -183,6 +195,8 @@ def _run(sc: Scenario, progress) -> RunResult:
     rec["t"][:] = np.arange(n_smp) * p_smp * dt  # tick * dt at every sample tick
     rec["ref"][:] = ref_smp[:n_smp]
     timing: dict[str, list[int]] = {k: [] for k in ctl.parts}
+    timing_t: dict[str, list[float]] = {k: [] for k in ctl.parts}
+    ctl_part = ctl.parts[0]
     mpc_c0: list[float] = []
     mpc_c: list[float] = []
     n_frm = n_total // p_frm + 1
@@ -219,10 +233,12 @@ def _run(sc: Scenario, progress) -> RunResult:
             t0 = perf()
             u_d = eso.update(angle, tau_sum / p_eso)
             timing["eso"].append(perf() - t0)
+            timing_t["eso"].append(t)
             tau_sum = 0.0
         new_torque = False
         if tick % p_ctl == 0:
             u = ctl.step(tick // p_ctl, angle, velocity, timing)
+            timing_t[ctl_part].append(t)
             if mpc is not None:
                 mpc_c0.append(mpc.last.initial_cost)
                 mpc_c.append(mpc.last.cost)
@@ -277,6 +293,7 @@ def _run(sc: Scenario, progress) -> RunResult:
         scenario=sc,
         samples=samples,
         timing_ns={k: np.asarray(v, dtype=np.int64) for k, v in timing.items()},
+        timing_t={k: np.asarray(v, dtype=float) for k, v in timing_t.items()},
         wall_time_s=wall,
         mpc_initial_costs=np.asarray(mpc_c0),
         mpc_costs=np.asarray(mpc_c),

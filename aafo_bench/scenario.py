@@ -45,9 +45,9 @@ class _PlantConfig(_Model):
 
     ``loop_backend: numba`` runs the loop's ticks between two ticks where Python must act
     in one compiled kernel (``aafo_bench/ankle_kernel.py``: ESO, disturbance, recording and
-    physics between controller ticks; ``aafo_bench/stand_kernel.py``: recording and physics
-    between controller and ESO ticks), with the same results; ``python`` is the plain loop,
-    the reference.
+    physics between controller and frame ticks; ``aafo_bench/stand_kernel.py``: recording
+    and physics between controller, ESO and frame ticks), with the same results; ``python``
+    is the plain loop, the reference.
     """
 
     loop_backend: Literal["numba", "python"] = "numba"

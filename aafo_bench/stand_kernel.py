@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
+from aafo_bench import compiled_loop, mj_native
 from aafo_bench.compiled_loop import (
     MPC_COST,
     MPC_ITERATIONS,
@@ -27,6 +28,7 @@ from aafo_bench.compiled_loop import (
     VELOCITY,
     CompiledStretch,
     U,
+    refresh_cache,
     row_index,
 )
 from aafo_bench.mj_native import mj_step as _mj_step
@@ -88,7 +90,7 @@ def advance(m_addr, d_addr, qpos, ctrl, act_length, act_force, site_xpos, xancho
         )
         fx, fz = foot[0], foot[2]
         dx, dz = top[0] - fx, top[2] - fz
-        length = math.hypot(dx, dz)
+        length = math.sqrt(dx * dx + dz * dz)
         rx, rz = fx - pivot[0], fz - pivot[2]
         arm = (rx * dz - rz * dx) / length
         light = c[K_LIGHT] * max(length - c[L0_LIGHT], 0.0) * arm
@@ -109,6 +111,9 @@ def advance(m_addr, d_addr, qpos, ctrl, act_length, act_force, site_xpos, xancho
         i_smp += 1
     s[TAU_SUM] = tau_sum
     return t, i_smp
+
+
+refresh_cache(advance, compiled_loop.__file__, mj_native.__file__)
 
 
 class StandStretch(CompiledStretch):

@@ -147,7 +147,7 @@ class StandSim:
         """
         fx, fz = self._anchor_foot[0], self._anchor_foot[2]
         dx, dz = self._anchor_top[0] - fx, self._anchor_top[2] - fz
-        length = math.hypot(dx, dz)
+        length = math.sqrt(dx * dx + dz * dz)  # not hypot: CPython's and libm's can differ
         rx, rz = fx - self._pivot[0], fz - self._pivot[2]
         arm = (rx * dz - rz * dx) / length  # moment about -y of a unit pull along (dx, dz)
         out = [

@@ -81,3 +81,16 @@ def update(z, p, angle, tau_a):
             z3 += h * dz3
     z[0], z[1], z[2] = z1, z2, z3
     return p[0] * z3
+
+
+@njit(cache=True)
+def update_many(z, p, angles, taus):
+    """``update`` once per ``(angle, tau_a)`` pair, in order; returns the last ``u_d`` [N m].
+
+    What a compiled loop does between two controller ticks, without the plant: the bench
+    times it to give the observer's cost inside compiled code.
+    """
+    u_d = p[0] * z[2]
+    for i in range(angles.size):
+        u_d = update(z, p, angles[i], taus[i])
+    return u_d

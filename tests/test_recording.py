@@ -135,7 +135,9 @@ def test_unknown_and_stand_signals_and_no_model(tmp_path):
         "spring_torque_nm": np.ones(5),
         "foo": np.full(5, 2.0),
     }
-    result = RunResult(sc, samples, {"pd": np.array([1000, 2000])}, 0.01)
+    result = RunResult(
+        sc, samples, {"pd": np.array([1000, 2000])}, 0.01, timing_t={"pd": np.array([0.0, 1e-3])}
+    )
     rrd = tmp_path / "r.rrd"
     write_recording(rrd, result, {"rmse_rad": 0.1}, "name: x\n")
     series, static = read_series(rrd)

@@ -143,7 +143,8 @@ def test_a_run_limits_blas_to_one_thread_and_restores_the_callers_setting(monkey
     from aafo_bench import runner
 
     before = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
-    assert before, "numpy's BLAS is not visible to threadpoolctl"
+    if not before:
+        pytest.skip("no BLAS that threadpoolctl can control (nothing to limit)")
     seen = []
     original = runner._run
 
@@ -155,3 +156,41 @@ def test_a_run_limits_blas_to_one_thread_and_restores_the_callers_setting(monkey
     runner.run(_scenario(duration_s=0.05))
     assert seen and all(n == 1 for n in seen[0])
     assert [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"] == before
+
+
+def test_timed_calls_carry_their_simulated_times():
+    for backend in ("python", "numba"):
+        sc = _scenario(
+            duration_s=0.1,
+            eso={"enabled": True, "rate_hz": 2000.0},
+            plant={"loop_backend": backend},
+        )
+        res = run(sc)
+        np.testing.assert_allclose(res.timing_t["mpc"], np.arange(11) * 0.01, atol=1e-12)
+        t_eso = res.timing_t["eso"]
+        assert t_eso.size == res.timing_ns["eso"].size > 0
+        if backend == "python":  # every update, from one observer period in
+            np.testing.assert_allclose(t_eso, np.arange(1, 201) / 2000.0, atol=1e-12)
+        else:  # only those at controller ticks run from Python; the rest are compiled
+            np.testing.assert_allclose(t_eso, np.arange(1, 11) * 0.01, atol=1e-12)
+
+
+def test_without_the_kernels_the_loop_falls_back_to_python_with_a_warning(monkeypatch):
+    import sys
+
+    from aafo_bench import compiled_loop
+
+    ref = run(_scenario(plant={"loop_backend": "python"}))
+    compiled_loop.available.cache_clear()
+    import aafo_bench
+
+    monkeypatch.setitem(sys.modules, "aafo_bench.mj_native", None)  # import fails
+    monkeypatch.delattr(aafo_bench, "mj_native", raising=False)
+    try:
+        with pytest.warns(RuntimeWarning, match="loop_backend numba is not available"):
+            fell_back = run(_scenario(plant={"loop_backend": "numba"}))
+    finally:
+        compiled_loop.available.cache_clear()
+    for k in ref.samples:
+        assert fell_back.samples[k].tobytes() == ref.samples[k].tobytes(), k
+    assert fell_back.timing_ns["eso"].size == ref.timing_ns["eso"].size  # every call timed
