@@ -110,8 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run scenarios. PATH is a YAML file or a folder of them. Every file is "
         "validated before anything runs. For each scenario, DIR/<name>/metrics.json holds "
         "rmse_rad, max_abs_error_rad, sim_time_s, wall_time_s and per-call controller "
-        "timing_us (mean, std, max); samples.npz the sampled signals; recording.rrd a rerun "
-        "recording (see `aafo-bench view`).",
+        "timing_us (mean, std, max, and over_budget: the calls longer than their period); "
+        "samples.npz the sampled signals; recording.rrd a rerun recording (see "
+        "`aafo-bench view`).",
     )
     p_run.add_argument("paths", nargs="+", type=Path, metavar="PATH")
     _add_out(p_run)
@@ -209,7 +210,12 @@ def build_parser() -> argparse.ArgumentParser:
         "Python reference), per-update ESO and PD time, the paper solver's optimality gap "
         "against the exact solver, the co-simulation wall time of a Table 1 and a Table 2 "
         "scenario over bare MuJoCo stepping of the same model, and the time to regenerate "
-        "Table 1 and Table 2 on every core. Prints them beside the paper's C++ figures.",
+        "Table 1 and Table 2 on every core. Prints them beside the paper's C++ figures and "
+        "the targets. Method: per-call timings run pinned to one core, with BLAS on one "
+        "thread and the garbage collector paused; each MPC stage is solved 3 times (the "
+        "headline takes the fastest, the every-call row keeps all); each overhead ratio is "
+        "the median of 5 interleaved co-simulation / bare pairs. Takes about 35 s on 2 "
+        "cores (--quick: about 12 s). See docs/performance.md.",
     )
     p_bench.add_argument(
         "--json", type=Path, default=None, metavar="FILE", help="write the measurements to FILE"
