@@ -21,10 +21,12 @@ import numpy as np
 from aafo_bench.controllers_factory import build_controllers, build_mpc
 from aafo_bench.execute import run_many
 from aafo_bench.loader import load_all, load_scenario
+from aafo_bench.metrics import compute_metrics
 from aafo_bench.paper import TIMING_US
 from aafo_bench.reference import make_reference
 from aafo_bench.resources import scenarios_dir
 from aafo_bench.runner import gait_of, make_plant, nominal_params, one_blas_thread, run
+from aafo_bench.scenario import Scenario
 from controllers.initial_horizon import initial_horizon
 from controllers.mpc_exact import ExactSolver
 from controllers.mpc_problem import Stage
@@ -189,7 +191,7 @@ def time_eso_kernel(sc, n: int = 20000, repeat: int = 5) -> dict[str, float]:
     return {"mean": best / n / 1e3, "updates": n, "alphas": list(sc.eso.alphas)}
 
 
-def overhead_ratio(path: Path, repeat: int = 5) -> dict[str, float]:
+def overhead_ratio(path: Path | Scenario, repeat: int = 5) -> dict[str, float]:
     """Co-simulation wall time over bare ``mj_step`` of the same model for the same time.
 
     Each is the median of ``repeat`` runs, the two interleaved so that a slow spell of the
@@ -197,7 +199,7 @@ def overhead_ratio(path: Path, repeat: int = 5) -> dict[str, float]:
     timestep) from the run's initial state, as ``plant.reset`` leaves it, with its inputs
     held and no controllers.
     """
-    sc = load_scenario(path)
+    sc = path if isinstance(path, Scenario) else load_scenario(path)
     run(
         sc.model_copy(
             update={
@@ -210,8 +212,11 @@ def overhead_ratio(path: Path, repeat: int = 5) -> dict[str, float]:
     gait = gait_of(sc)
     n = round(sc.duration_s / sc.plant.timestep_s)
     cosims, bares = [], []
+    timing = {}
     for _ in range(repeat):
-        cosims.append(run(sc).wall_time_s)
+        res = run(sc)
+        cosims.append(res.wall_time_s)
+        timing = compute_metrics(res)["timing_us"]  # the last run's per-call timings
         ref = make_reference(sc.reference, gait)
         plant = make_plant(sc, nominal, gait, ref)
         # the run's initial state (the stand assembled, its delay line full), inputs held
@@ -230,7 +235,45 @@ def overhead_ratio(path: Path, repeat: int = 5) -> dict[str, float]:
         "repeats": repeat,
         "cosim_s_each": cosims,
         "bare_mujoco_s_each": bares,
+        "timing_us": timing,
     }
+
+
+def bench_scenarios(scenarios: list[Scenario], quick: bool = False) -> dict:
+    """``bench --scenario``: a user's scenarios, each one's overhead and controller timing."""
+    with one_core() as core:
+        per = {sc.name: overhead_ratio(sc, 1 if quick else 5) for sc in scenarios}
+    return {"machine": _machine(), "timed_on_core": core, "scenarios": per}
+
+
+def format_scenarios(b: dict) -> str:
+    """``bench --scenario`` as text: overhead ratio and per-call times against the budget."""
+    lines = [_machine_line(b)]
+    lines.append(f"{'scenario':28} {'cosim s':>8} {'bare s':>8} {'ratio':>6}   per call [us]")
+    for name, v in b["scenarios"].items():
+        parts = "; ".join(
+            f"{part} mean {t['mean']:.1f} max {t['max']:.1f} of {t['budget_us']:.0f} "
+            f"({t['over_budget']} over)"
+            for part, t in v["timing_us"].items()
+        )
+        lines.append(
+            f"{name:28} {v['cosim_s']:8.3f} {v['bare_mujoco_s']:8.3f} {v['ratio']:5.2f}x   {parts}"
+        )
+    return "\n".join(lines)
+
+
+def _machine() -> dict:
+    return {
+        "cpu": platform.processor() or platform.machine(),
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+    }
+
+
+def _machine_line(b: dict) -> str:
+    m, core = b["machine"], b["timed_on_core"]
+    pinned = f"pinned to core {core}" if core is not None else "unpinned"
+    return f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}; timings {pinned}"
 
 
 def tables_regen(jobs: int | None = None) -> float:
@@ -259,11 +302,7 @@ def run_bench(quick: bool = False) -> dict:
         }
     gap = optimality_gap(sc, stages[:: 8 if quick else 1])
     out = {
-        "machine": {
-            "cpu": platform.processor() or platform.machine(),
-            "cores": os.cpu_count(),
-            "python": platform.python_version(),
-        },
+        "machine": _machine(),
         "mpc_solve_us": mpc_fast,
         "mpc_solve_us_python_reference": mpc_py,
         "eso_update_us": eso,
@@ -284,11 +323,7 @@ def format_bench(b: dict) -> str:
     p = b["paper_us"]
     m, mp = b["mpc_solve_us"], b["mpc_solve_us_python_reference"]
     lines = [
-        f"machine: {b['machine']['cpu']}, {b['machine']['cores']} cores, "
-        f"Python {b['machine']['python']}; timings "
-        + (
-            f"pinned to core {b['timed_on_core']}" if b["timed_on_core"] is not None else "unpinned"
-        ),
+        _machine_line(b),
         "per call [us]            mean      std      max   | paper C++ mean / std / max",
         f"MPC (numba kernel)  {m['mean']:9.2f}{m['std']:9.2f}{m['max']:9.1f}   | "
         f"{p['mpc']['mean']} / {p['mpc']['std']} / {p['mpc']['max']}   (target <= 20 / - / 100)",

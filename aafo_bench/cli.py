@@ -223,6 +223,27 @@ def build_parser() -> argparse.ArgumentParser:
     p_bench.add_argument(
         "--quick", action="store_true", help="fewer samples, no table regeneration (a smoke run)"
     )
+    p_bench.add_argument(
+        "--scenario",
+        type=Path,
+        nargs="+",
+        default=None,
+        metavar="PATH",
+        help="instead of the paper's set, measure these scenarios (files or folders): each "
+        "one's co-simulation overhead over bare MuJoCo and its controllers' per-call time "
+        "against their budget (their period)",
+    )
+    p_bench.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="with --scenario: override a field in every scenario (repeatable; YAML value)",
+    )
+    p_bench.add_argument(
+        "--duration", type=float, default=None, metavar="S", help="with --scenario: run S seconds"
+    )
     return parser
 
 
@@ -455,8 +476,18 @@ def cmd_bench(args) -> int:
 
     if args.json is not None and args.json.is_dir():
         raise InputError(f"--json: {args.json} is a folder")
-    result = run_bench(quick=args.quick)
-    print(format_bench(result))
+    if args.scenario is None and (args.overrides or args.duration is not None):
+        raise InputError("--set and --duration need --scenario (the paper's set is fixed)")
+    if args.scenario is not None:
+        from aafo_bench.bench import bench_scenarios, format_scenarios
+
+        # every file is checked before anything runs
+        scenarios = _load_with_duration(args.scenario, args.overrides, args.duration)
+        result = bench_scenarios(scenarios, quick=args.quick)
+        print(format_scenarios(result))
+    else:
+        result = run_bench(quick=args.quick)
+        print(format_bench(result))
     if args.json is not None:
         write_json_atomic(args.json, result)
     return 0

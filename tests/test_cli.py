@@ -288,3 +288,40 @@ def test_reproduce_names_missing_cells(tmp_path, capsys):
         assert cell in err
     assert "PD / none" not in err and "MPC+ESO / gait" not in err
     assert not out_dir.exists() and not json_file.exists()
+
+
+def test_bench_measures_a_users_scenario(tmp_path, capsys):
+    """``bench --scenario``: the overhead over bare MuJoCo and the per-call budget check."""
+    import json
+
+    path = write_scenario(tmp_path / "mine.yaml", "mpc_eso__gait", {"name": "mine"})
+    out = tmp_path / "bench.json"
+    rc, text, err = run_main(
+        capsys, "bench", "--scenario", str(path), "--duration", "0.3", "--quick", "--json", str(out)
+    )
+    assert rc == 0, err
+    assert "mine" in text and "over)" in text
+    b = json.loads(out.read_text())["scenarios"]["mine"]
+    assert b["steps"] == 3000  # 0.3 s at the scenario's 1e-4 s step
+    assert b["ratio"] == pytest.approx(b["cosim_s"] / b["bare_mujoco_s"])
+    assert b["ratio"] > 0.5  # the co-simulation steps the same physics, and more
+    assert b["timing_us"]["mpc"]["budget_us"] == 10_000.0  # its 100 Hz period
+    assert b["timing_us"]["mpc"]["calls"] == 31
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--set", "duration_s=1"], "--set and --duration need --scenario"),
+        (["--duration", "1"], "--set and --duration need --scenario"),
+        (["--scenario", "nowhere.yaml"], "nowhere.yaml: no such file"),
+        (["--scenario", "{bad}"], "horizon_n"),
+    ],
+)
+def test_bench_rejects_bad_input_with_one_message(tmp_path, capsys, args, needle):
+    bad = write_scenario(tmp_path / "bad.yaml", "mpc__gait", {"controller.horizon_n": 0})
+    args = [a.format(bad=bad) for a in args]
+    rc, out, err = run_main(capsys, "bench", *args, "--json", str(tmp_path / "b.json"))
+    assert rc == 2 and needle in err and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1 and out == ""
+    assert not (tmp_path / "b.json").exists()
