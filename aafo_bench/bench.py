@@ -128,14 +128,24 @@ def optimality_gap(sc, stages) -> dict[str, float]:
         best = exact.solve(p, st, paper.u)
         gaps.append(paper.cost / max(best.cost, 1e-300))
     g = np.asarray(gaps)
+    counts, _ = np.histogram(g, bins=GAP_BINS)
     return {
         "median": float(np.median(g)),
         "mean": float(g.mean()),
+        "p10": float(np.percentile(g, 10)),
+        "p25": float(np.percentile(g, 25)),
+        "p75": float(np.percentile(g, 75)),
         "p90": float(np.percentile(g, 90)),
         "max": float(g.max()),
         "share_within_1pct": float(np.mean(g <= 1.01)),
         "stages": int(g.size),
+        # the open last edge as null: JSON has no infinity
+        "histogram": {"bins": [*GAP_BINS[:-1], None], "counts": counts.tolist()},
     }
+
+
+# Edges of the gap histogram [-]: cost of the paper's solution over the optimal cost.
+GAP_BINS = (1.0, 1.01, 1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0, np.inf)
 
 
 def time_eso_pd(sc, n: int = 20000) -> tuple[dict, dict]:
@@ -347,6 +357,15 @@ def format_bench(b: dict) -> str:
         f"paper solver cost / optimal cost over {g['stages']} Table 1 stages: median "
         f"{g['median']:.3f}, mean {g['mean']:.3f}, p90 {g['p90']:.3f}, max {g['max']:.3f}; "
         f"{100 * g['share_within_1pct']:.0f} % within 1 %"
+    )
+    h = g["histogram"]
+    edges = ["inf" if e is None else f"{e:g}" for e in h["bins"]]
+    lines.append(
+        "  distribution: "
+        + ", ".join(
+            f"{lo}-{hi}: {c}" for lo, hi, c in zip(edges[:-1], edges[1:], h["counts"], strict=True)
+        )
+        + f"  (p10 {g['p10']:.2f}, p25 {g['p25']:.2f}, p75 {g['p75']:.2f})"
     )
     for k, v in b["cosim_overhead"].items():
         lines.append(
