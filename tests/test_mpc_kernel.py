@@ -72,6 +72,30 @@ def test_table1_runs_are_unchanged_by_the_compiled_backend(disturbance):
         np.testing.assert_allclose(b[key], a[key], rtol=1e-9, atol=1e-12, err_msg=key)
 
 
+def test_table2_runs_are_unchanged_by_the_compiled_backends():
+    """The same guard on the stand: heavy springs, the Table 2 controller settings."""
+    from aafo_bench.loader import load_scenario
+    from tests.conftest import SCENARIOS
+
+    sc = load_scenario(SCENARIOS / "table2" / "mpc_eso__heavy.yaml")
+
+    def go(backend):
+        return run(
+            sc.model_copy(
+                update={
+                    "duration_s": 0.6,
+                    "plant": sc.plant.model_copy(update={"loop_backend": backend}),
+                    "controller": sc.controller.model_copy(update={"backend": backend}),
+                    "metrics": sc.metrics.model_copy(update={"settle_s": 0.0}),
+                }
+            )
+        )
+
+    a, b = go("python").samples, go("numba").samples
+    for key in ("angle", "u", "u_d", "mpc_cost", "motor_current_a", "spring_medium_nm"):
+        np.testing.assert_allclose(b[key], a[key], rtol=1e-9, atol=1e-12, err_msg=key)
+
+
 def test_exact_solver_reaches_scipys_optimum_and_never_loses_to_the_paper_solver():
     ex = ExactSolver()
     p = PY.problem
