@@ -17,7 +17,6 @@ MuJoCo's own ``mj_step`` is called from the compiled code (``aafo_bench.mj_nativ
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from aafo_bench import compiled_loop, mj_native
 from aafo_bench.compiled_loop import (
@@ -30,7 +29,7 @@ from aafo_bench.compiled_loop import (
     VELOCITY,
     CompiledStretch,
     U,
-    refresh_cache,
+    cached_kernel,
     row_index,
 )
 from aafo_bench.mj_native import mj_step as _mj_step
@@ -41,7 +40,7 @@ ROW_SIGNALS = ("angle", "velocity", "u", "u_d", "tau_a", "tau_dist", "eso_z1", "
                "eso_z3", "mpc_cost", "mpc_iterations")  # fmt: skip
 
 
-@njit(cache=True)
+@cached_kernel(eso_kernel.__file__, compiled_loop.__file__, mj_native.__file__)
 def advance(m_addr, d_addr, qpos, qvel, ctrl_torque, ctrl_dist, z, pe, noise, dist, buf,
             rows, s, tick, tick_end, periods, i_smp):  # fmt: skip
     """Run the loop's events at every tick strictly between ``tick`` and ``tick_end``.
@@ -100,9 +99,6 @@ def advance(m_addr, d_addr, qpos, qvel, ctrl_torque, ctrl_dist, z, pe, noise, di
             i_smp += 1
     s[U_D], s[TAU_A], s[TAU_SUM], s[ANGLE], s[VELOCITY] = u_d, tau_a, tau_sum, angle, velocity
     return t, i_smp
-
-
-refresh_cache(advance, eso_kernel.__file__, compiled_loop.__file__, mj_native.__file__)
 
 
 class AnkleStretch(CompiledStretch):

@@ -16,8 +16,10 @@ import sys
 import time
 from pathlib import Path
 
+from pydantic import ValidationError
+
 from aafo_bench import __version__
-from aafo_bench.loader import InputError, load_all, scenario_files
+from aafo_bench.loader import InputError, format_validation, load_all, scenario_files
 from aafo_bench.reproduce import TABLES
 
 EPILOG = """\
@@ -254,13 +256,18 @@ def _load_with_duration(paths, overrides, duration):
         return scenarios
     if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"--duration: must be a positive number of seconds (got {duration!r})")
-    out = []
-    for sc in scenarios:
+    out, errors = [], []
+    for f, sc in zip(scenario_files(paths), scenarios, strict=True):
         data = sc.model_dump()
         data["duration_s"] = duration
         if data["metrics"]["settle_s"] >= duration:
             data["metrics"]["settle_s"] = 0.0
-        out.append(type(sc).model_validate(data))
+        try:
+            out.append(type(sc).model_validate(data))
+        except ValidationError as exc:  # e.g. too many physics steps for the new duration
+            errors.append(format_validation(Path(f"{f} with --duration {duration:g}"), exc))
+    if errors:
+        raise InputError("\n".join(errors))
     return out
 
 
@@ -285,24 +292,33 @@ def _load(args):
     return scenarios, files, _sources(files, args.overrides, duration)
 
 
+def _creatable_under(path: Path) -> Path | None:
+    """The nearest existing ancestor of ``path``, if files can be created below it."""
+    ancestor = path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    ok = ancestor.is_dir() and os.access(ancestor, os.W_OK | os.X_OK)
+    return None if ok else ancestor
+
+
 def _check_outputs(args) -> None:
     """Refuse output paths that cannot be written, before anything runs."""
     out = getattr(args, "out", None)
     if out is not None and out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: exists and is not a folder")
-    if out is not None and not out.exists():
-        ancestor = out.parent
-        while not ancestor.exists() and ancestor != ancestor.parent:
-            ancestor = ancestor.parent
-        if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
-            raise InputError(f"--out {out}: cannot create a folder under {ancestor}")
+    if out is not None and not out.exists() and (bad := _creatable_under(out)) is not None:
+        raise InputError(f"--out {out}: cannot create a folder under {bad}")
     jobs = getattr(args, "jobs", None)
     if jobs is not None and jobs < 1:
         raise InputError(f"--jobs: must be at least 1 (got {jobs})")
     for flag in ("json", "markdown", "junit"):
         path = getattr(args, flag, None)
-        if path is not None and path.is_dir():
+        if path is None:
+            continue
+        if path.is_dir():
             raise InputError(f"--{flag} {path}: is a folder, expected a file name")
+        if not path.exists() and (bad := _creatable_under(path)) is not None:
+            raise InputError(f"--{flag} {path}: cannot create a file under {bad}")
 
 
 def _recorder(args):
@@ -474,8 +490,7 @@ def cmd_bench(args) -> int:
     from aafo_bench.bench import format_bench, run_bench
     from aafo_bench.execute import write_json_atomic
 
-    if args.json is not None and args.json.is_dir():
-        raise InputError(f"--json: {args.json} is a folder")
+    _check_outputs(args)
     if args.scenario is None and (args.overrides or args.duration is not None):
         raise InputError("--set and --duration need --scenario (the paper's set is fixed)")
     if args.scenario is not None:
@@ -483,6 +498,12 @@ def cmd_bench(args) -> int:
 
         # every file is checked before anything runs
         scenarios = _load_with_duration(args.scenario, args.overrides, args.duration)
+        for f, sc in zip(scenario_files(args.scenario), scenarios, strict=True):
+            if sc.duration_s < 1.0 / sc.controller.rate_hz:
+                raise InputError(
+                    f"{f}: duration_s = {sc.duration_s:g} s is shorter than one controller "
+                    f"period ({1.0 / sc.controller.rate_hz:g} s): nothing to measure"
+                )
         result = bench_scenarios(scenarios, quick=args.quick)
         print(format_scenarios(result))
     else:

@@ -27,9 +27,9 @@ def available() -> bool:
     When not (e.g. a MuJoCo built without its shared library beside the bindings), this
     warns once and the loop runs in Python, which gives the same results, only slower.
     """
-    try:
-        from aafo_bench import mj_native  # noqa: F401
-    except (ImportError, OSError) as exc:
+    try:  # the library, and the kernels themselves (numba must be able to cache them)
+        from aafo_bench import ankle_kernel, mj_native, stand_kernel  # noqa: F401
+    except Exception as exc:  # any failure to load them means: run the loop in Python
         warnings.warn(
             f"plant.loop_backend numba is not available ({exc}); running the Python loop",
             RuntimeWarning,
@@ -39,35 +39,28 @@ def available() -> bool:
     return True
 
 
-def refresh_cache(dispatcher, *dependencies: str) -> None:
-    """Drop a kernel's numba cache when a file it compiles in has changed.
+def cached_kernel(*dependencies: str):
+    """``numba.njit(cache=True)``, with the cache keyed by other source files too.
 
-    numba checks only the source file of the cached function itself, so a kernel that
-    calls an ``njit`` function of another file, or reads another file's constants, would
-    keep running their old code after an edit. A digest of those files, kept beside the
-    cache, catches that.
+    numba checks only the source file of the cached function itself. A kernel that calls
+    an ``njit`` function of another file, or reads another file's constants, would
+    otherwise keep running their old code after an edit. Here a digest of those files goes
+    into the function's qualified name, which names its cache files. Each version of the
+    dependencies therefore has cache entries of its own, and no process can overwrite
+    another version's entries, even one that imported before an edit.
 
     Args:
-        dispatcher: an ``njit(cache=True)`` function.
-        dependencies: the source files it compiles in besides its own.
+        dependencies: the source files the kernel compiles in besides its own.
     """
-    cache = getattr(dispatcher, "_cache", None)
-    path = getattr(cache, "cache_path", None)
-    if path is None or not hasattr(cache, "flush"):
-        return
-    digest = hashlib.sha256(b"".join(Path(d).read_bytes() for d in dependencies)).hexdigest()
-    func = dispatcher.py_func
-    stamp = Path(path) / f"{func.__module__}.{func.__qualname__}.deps"
-    try:
-        if stamp.read_text() == digest:
-            return
-    except OSError:
-        pass
-    cache.flush()
-    try:
-        stamp.write_text(digest)
-    except OSError:
-        pass
+
+    def wrap(func):
+        from numba import njit
+
+        digest = hashlib.sha256(b"".join(Path(d).read_bytes() for d in dependencies))
+        func.__qualname__ = f"{func.__qualname__}__deps_{digest.hexdigest()[:16]}"
+        return njit(cache=True)(func)
+
+    return wrap
 
 
 def row_index(keys, signals) -> np.ndarray:

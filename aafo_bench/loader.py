@@ -113,7 +113,8 @@ def _format_loc(loc: tuple) -> str:
     return "".join(parts) or "(top level)"
 
 
-def _format_validation(path: Path, exc: ValidationError) -> str:
+def format_validation(path: Path, exc: ValidationError) -> str:
+    """One line per problem, each naming the file (or source), the key and the value."""
     lines = []
     for err in exc.errors(include_url=False):
         loc = _format_loc(err["loc"])
@@ -147,7 +148,7 @@ def load_scenario(path: Path, overrides: list[str] | None = None) -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        raise InputError(_format_validation(path, exc)) from None
+        raise InputError(format_validation(path, exc)) from None
 
 
 def scenario_files(paths: list[Path]) -> list[Path]:

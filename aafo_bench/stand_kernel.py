@@ -28,7 +28,7 @@ from aafo_bench.compiled_loop import (
     VELOCITY,
     CompiledStretch,
     U,
-    refresh_cache,
+    cached_kernel,
     row_index,
 )
 from aafo_bench.mj_native import mj_step as _mj_step
@@ -52,7 +52,7 @@ def _encoder(angle, res, quantize):
     return (np.rint(angle / res) + 0.0) * res if quantize else angle
 
 
-@njit(cache=True)
+@cached_kernel(compiled_loop.__file__, mj_native.__file__)
 def advance(m_addr, d_addr, qpos, ctrl, act_length, act_force, site_xpos, xanchor, ix, c,
             buf, rows, s, z, tick, tick_end, p_eso, p_smp, i_smp):  # fmt: skip
     """Step from ``tick`` to ``tick_end``, recording each sample tick in between.
@@ -111,9 +111,6 @@ def advance(m_addr, d_addr, qpos, ctrl, act_length, act_force, site_xpos, xancho
         i_smp += 1
     s[TAU_SUM] = tau_sum
     return t, i_smp
-
-
-refresh_cache(advance, compiled_loop.__file__, mj_native.__file__)
 
 
 class StandStretch(CompiledStretch):

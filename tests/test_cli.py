@@ -316,12 +316,27 @@ def test_bench_measures_a_users_scenario(tmp_path, capsys):
         (["--duration", "1"], "--set and --duration need --scenario"),
         (["--scenario", "nowhere.yaml"], "nowhere.yaml: no such file"),
         (["--scenario", "{bad}"], "horizon_n"),
+        (["--scenario", "{good}", "--duration", "0.005"], "shorter than one controller period"),
+        (["--scenario", "{good}", "--duration", "30000"], "with --duration 30000: duration_s"),
+        (["--json", "{afile}/b.json", "--quick"], "cannot create a file under"),
     ],
 )
 def test_bench_rejects_bad_input_with_one_message(tmp_path, capsys, args, needle):
     bad = write_scenario(tmp_path / "bad.yaml", "mpc__gait", {"controller.horizon_n": 0})
-    args = [a.format(bad=bad) for a in args]
-    rc, out, err = run_main(capsys, "bench", *args, "--json", str(tmp_path / "b.json"))
+    good = write_scenario(tmp_path / "good.yaml", "mpc__gait")
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    args = [a.format(bad=bad, good=good, afile=afile) for a in args]
+    if "--json" not in args:
+        args += ["--json", str(tmp_path / "b.json")]
+    rc, out, err = run_main(capsys, "bench", *args)
     assert rc == 2 and needle in err and "Traceback" not in err, err
     assert len(err.strip().splitlines()) == 1 and out == ""
     assert not (tmp_path / "b.json").exists()
+
+
+def test_a_duration_past_the_step_limit_is_one_message(tmp_path, capsys):
+    path = write_scenario(tmp_path / "s.yaml", "pd__gait")
+    out = tmp_path / "runs"
+    rc, text, err = run_main(capsys, "run", str(path), "--duration", "30000", "--out", str(out))
+    assert_rejected(rc, text, err, [F, "with --duration 30000", "duration_s = 30000"], out, path)
