@@ -356,7 +356,7 @@ def format_bench(b: dict) -> str:
     lines.append(
         f"paper solver cost / optimal cost over {g['stages']} Table 1 stages: median "
         f"{g['median']:.3f}, mean {g['mean']:.3f}, p90 {g['p90']:.3f}, max {g['max']:.3f}; "
-        f"{100 * g['share_within_1pct']:.0f} % within 1 %"
+        f"{100 * g['share_within_1pct']:.1f} % within 1 %"
     )
     h = g["histogram"]
     edges = ["inf" if e is None else f"{e:g}" for e in h["bins"]]

@@ -217,7 +217,9 @@ def build_parser() -> argparse.ArgumentParser:
         "thread and the garbage collector paused; each MPC stage is solved 3 times (the "
         "headline takes the fastest, the every-call row keeps all); each overhead ratio is "
         "the median of 5 interleaved co-simulation / bare pairs. Takes about 35 s on 2 "
-        "cores (--quick: about 12 s). See docs/performance.md.",
+        "cores (--quick: about 6 s). With --scenario, the per-call times are those of the "
+        "runs themselves (garbage collector on, as in metrics.json). See "
+        "docs/performance.md.",
     )
     p_bench.add_argument(
         "--json", type=Path, default=None, metavar="FILE", help="write the measurements to FILE"
