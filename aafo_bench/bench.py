@@ -113,7 +113,13 @@ def time_mpc(sc, stages, backend: str, repeat: int = 3) -> dict[str, float]:
     finally:
         gc.enable()
     us = out / 1e3
-    return {**_stats(us.min(axis=0)), "repeats": repeat, "all_calls": _stats(us.ravel())}
+    return {
+        **_stats(us.min(axis=0)),
+        "repeats": repeat,
+        "all_calls": _stats(us.ravel()),
+        "per_stage_us": us.min(axis=0).tolist(),  # for bench --plot
+        "all_calls_us": us.ravel().tolist(),
+    }
 
 
 def optimality_gap(sc, stages) -> dict[str, float]:
@@ -139,6 +145,7 @@ def optimality_gap(sc, stages) -> dict[str, float]:
         "max": float(g.max()),
         "share_within_1pct": float(np.mean(g <= 1.01)),
         "stages": int(g.size),
+        "values": g.tolist(),  # per stage, for bench --plot
         # the open last edge as null: JSON has no infinity
         "histogram": {"bins": [*GAP_BINS[:-1], None], "counts": counts.tolist()},
     }

@@ -228,6 +228,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--quick", action="store_true", help="fewer samples, no table regeneration (a smoke run)"
     )
     p_bench.add_argument(
+        "--plot",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also draw the benchmark as a PNG: MPC solve times beside the paper's, the "
+        "optimality gap's distribution, the overhead ratios (not with --scenario)",
+    )
+    p_bench.add_argument(
         "--scenario",
         type=Path,
         nargs="+",
@@ -313,7 +321,7 @@ def _check_outputs(args) -> None:
     jobs = getattr(args, "jobs", None)
     if jobs is not None and jobs < 1:
         raise InputError(f"--jobs: must be at least 1 (got {jobs})")
-    for flag in ("json", "markdown", "junit"):
+    for flag in ("json", "markdown", "junit", "plot"):
         path = getattr(args, flag, None)
         if path is None:
             continue
@@ -495,6 +503,8 @@ def cmd_bench(args) -> int:
     _check_outputs(args)
     if args.scenario is None and (args.overrides or args.duration is not None):
         raise InputError("--set and --duration need --scenario (the paper's set is fixed)")
+    if args.scenario is not None and args.plot is not None:
+        raise InputError("--plot draws the paper's set; it does not combine with --scenario")
     if args.scenario is not None:
         from aafo_bench.bench import bench_scenarios, format_scenarios
 
@@ -511,6 +521,10 @@ def cmd_bench(args) -> int:
     else:
         result = run_bench(quick=args.quick)
         print(format_bench(result))
+        if args.plot is not None:
+            from aafo_bench.bench_plot import write_bench_figure
+
+            write_bench_figure(args.plot, result)
     if args.json is not None:
         write_json_atomic(args.json, result)
     return 0

@@ -319,6 +319,8 @@ def test_bench_measures_a_users_scenario(tmp_path, capsys):
         (["--scenario", "{good}", "--duration", "0.005"], "shorter than one controller period"),
         (["--scenario", "{good}", "--duration", "30000"], "with --duration 30000: duration_s"),
         (["--json", "{afile}/b.json", "--quick"], "cannot create a file under"),
+        (["--plot", "{folder}", "--quick"], "is a folder, expected a file name"),
+        (["--scenario", "{good}", "--plot", "p.png"], "does not combine with --scenario"),
     ],
 )
 def test_bench_rejects_bad_input_with_one_message(tmp_path, capsys, args, needle):
@@ -326,7 +328,7 @@ def test_bench_rejects_bad_input_with_one_message(tmp_path, capsys, args, needle
     good = write_scenario(tmp_path / "good.yaml", "mpc__gait")
     afile = tmp_path / "afile"
     afile.write_text("")
-    args = [a.format(bad=bad, good=good, afile=afile) for a in args]
+    args = [a.format(bad=bad, good=good, afile=afile, folder=tmp_path) for a in args]
     if "--json" not in args:
         args += ["--json", str(tmp_path / "b.json")]
     rc, out, err = run_main(capsys, "bench", *args)

@@ -1,0 +1,79 @@
+"""``aafo-bench bench --plot FILE``: the benchmark as one figure.
+
+Three panels: the MPC's per-solve time beside the paper's C++ mean and maximum and the
+targets; the distribution of the paper solver's optimality gap; and the co-simulation
+overhead of each measured scenario against the 1.3x target.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+MPC_TARGET_MEAN_US = 20.0
+MPC_TARGET_MAX_US = 100.0
+OVERHEAD_TARGET = 1.3
+
+
+def bench_figure(b: dict):
+    """The figure (a ``matplotlib.figure.Figure``, no pyplot state) of a ``run_bench`` result."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8.0, 9.0), dpi=100, layout="constrained")
+    ax_mpc, ax_gap, ax_over = fig.subplots(3, 1)
+    paper = b["paper_us"]["mpc"]
+
+    us = np.asarray(b["mpc_solve_us"]["per_stage_us"], dtype=float)
+    every = np.asarray(b["mpc_solve_us"]["all_calls_us"], dtype=float)
+    bins = np.geomspace(max(us.min() * 0.8, 1e-3), max(1e3, every.max() * 1.1), 70)
+    ax_mpc.hist(us, bins=bins, color="C0", label="per stage, the fastest of its solves")
+    ax_mpc.hist(every, bins=bins, histtype="step", color="C3", label="every call")
+    for x, style, label in (
+        (paper["mean"], "-", f"paper C++ mean {paper['mean']} us"),
+        (paper["max"], "--", f"paper C++ max {paper['max']} us"),
+        (MPC_TARGET_MEAN_US, ":", f"target mean {MPC_TARGET_MEAN_US:g} us"),
+        (MPC_TARGET_MAX_US, "-.", f"target max {MPC_TARGET_MAX_US:g} us"),
+    ):
+        ax_mpc.axvline(x, color="k", linestyle=style, linewidth=1.0, label=label)
+    ax_mpc.set_xscale("log")
+    ax_mpc.set_xlabel("MPC solve [us]")
+    ax_mpc.set_ylabel("solves")
+    ax_mpc.set_yscale("log")
+    ax_mpc.set_ylim(bottom=0.8)  # a single slow call stays visible
+    ax_mpc.set_title(
+        f"MPC: mean {b['mpc_solve_us']['mean']:.1f} us, max {b['mpc_solve_us']['max']:.1f} us "
+        f"per stage over {us.size} Table 1 stages"
+    )
+    ax_mpc.legend(fontsize=7)
+
+    g = np.asarray(b["optimality_gap"]["values"], dtype=float)
+    ax_gap.hist(g, bins=np.geomspace(1.0, max(10.0, g.max() * 1.05), 40), color="C1")
+    ax_gap.axvline(float(np.median(g)), color="k", linewidth=1.0, label="median")
+    ax_gap.set_xscale("log")
+    ax_gap.set_xlabel("paper solver's cost / optimal cost [-]")
+    ax_gap.set_ylabel("stages")
+    ax_gap.set_title("Optimality gap of the paper's solver (exact solver as the optimum)")
+    ax_gap.legend(fontsize=7)
+
+    names = list(b["cosim_overhead"])
+    ratios = [b["cosim_overhead"][k]["ratio"] for k in names]
+    ax_over.barh(names, ratios, color="C2")
+    ax_over.axvline(1.0, color="k", linewidth=0.8)
+    ax_over.axvline(OVERHEAD_TARGET, color="k", linestyle="--", linewidth=1.0, label="target")
+    ax_over.set_xlim(0.0, max(1.5, max(ratios) * 1.1))
+    ax_over.set_xlabel("co-simulation wall time / bare MuJoCo stepping [-]")
+    ax_over.set_title("Co-simulation overhead")
+    ax_over.legend(fontsize=7)
+    return fig
+
+
+def write_bench_figure(path: Path, b: dict) -> None:
+    """Write the figure as a PNG, through a temporary file and a rename."""
+    import io
+
+    from aafo_bench.execute import write_bytes_atomic
+
+    buf = io.BytesIO()
+    bench_figure(b).savefig(buf, format="png")
+    write_bytes_atomic(path, buf.getvalue())
