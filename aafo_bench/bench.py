@@ -263,34 +263,12 @@ def bench_scenarios(scenarios: list[Scenario], quick: bool = False) -> dict:
     return {"machine": _machine(), "timed_on_core": core, "scenarios": per}
 
 
-def format_scenarios(b: dict) -> str:
-    """``bench --scenario`` as text: overhead ratio and per-call times against the budget."""
-    lines = [_machine_line(b)]
-    lines.append(f"{'scenario':28} {'cosim s':>8} {'bare s':>8} {'ratio':>6}   per call [us]")
-    for name, v in b["scenarios"].items():
-        parts = "; ".join(
-            f"{part} mean {t['mean']:.1f} max {t['max']:.1f} of {t['budget_us']:.0f} "
-            f"({t['over_budget']} over)"
-            for part, t in v["timing_us"].items()
-        )
-        lines.append(
-            f"{name:28} {v['cosim_s']:8.3f} {v['bare_mujoco_s']:8.3f} {v['ratio']:5.2f}x   {parts}"
-        )
-    return "\n".join(lines)
-
-
 def _machine() -> dict:
     return {
         "cpu": platform.processor() or platform.machine(),
         "cores": os.cpu_count(),
         "python": platform.python_version(),
     }
-
-
-def _machine_line(b: dict) -> str:
-    m, core = b["machine"], b["timed_on_core"]
-    pinned = f"pinned to core {core}" if core is not None else "unpinned"
-    return f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}; timings {pinned}"
 
 
 def tables_regen(jobs: int | None = None) -> float:
@@ -333,55 +311,3 @@ def run_bench(quick: bool = False) -> dict:
     out["cosim_overhead_ratio"] = {k: v["ratio"] for k, v in out["cosim_overhead"].items()}
     out["tables_regen_s"] = None if quick else tables_regen()
     return out
-
-
-def format_bench(b: dict) -> str:
-    """The benchmark as text, beside the paper's C++ figures and the targets."""
-    p = b["paper_us"]
-    m, mp = b["mpc_solve_us"], b["mpc_solve_us_python_reference"]
-    lines = [
-        _machine_line(b),
-        "per call [us]            mean      std      max   | paper C++ mean / std / max",
-        f"MPC (numba kernel)  {m['mean']:9.2f}{m['std']:9.2f}{m['max']:9.1f}   | "
-        f"{p['mpc']['mean']} / {p['mpc']['std']} / {p['mpc']['max']}   (target <= 20 / - / 100)",
-        f"MPC (Python ref.)   {mp['mean']:9.2f}{mp['std']:9.2f}{mp['max']:9.1f}   |",
-        f"MPC, every call     {m['all_calls']['mean']:9.2f}{m['all_calls']['std']:9.2f}"
-        f"{m['all_calls']['max']:9.1f}   | (the rows above: per stage the fastest of "
-        f"{m['repeats']} solves; this row: every call, the OS's interruptions included)",
-        f"ESO update          {b['eso_update_us']['mean']:9.2f}"
-        f"{b['eso_update_us']['std']:9.2f}{b['eso_update_us']['max']:9.1f}   | "
-        f"{p['eso']['mean']} / {p['eso']['std']} / {p['eso']['max']}   (target <= 5; the "
-        "Python observer)",
-        f"ESO, compiled loop  {b['eso_update_us_compiled']['mean']:9.3f}"
-        f"{'':9}{'':9}   | (per update, {b['eso_update_us_compiled']['updates']} in one kernel "
-        "call)",
-        f"PD update           {b['pd_update_us']['mean']:9.2f}"
-        f"{b['pd_update_us']['std']:9.2f}{b['pd_update_us']['max']:9.1f}   | "
-        f"{p['pd']['mean']} / {p['pd']['std']} / {p['pd']['max']}",
-    ]
-    g = b["optimality_gap"]
-    lines.append(
-        f"paper solver cost / optimal cost over {g['stages']} Table 1 stages: median "
-        f"{g['median']:.3f}, mean {g['mean']:.3f}, p90 {g['p90']:.3f}, max {g['max']:.3f}; "
-        f"{100 * g['share_within_1pct']:.1f} % within 1 %"
-    )
-    h = g["histogram"]
-    edges = ["inf" if e is None else f"{e:g}" for e in h["bins"]]
-    lines.append(
-        "  distribution: "
-        + ", ".join(
-            f"{lo}-{hi}: {c}" for lo, hi, c in zip(edges[:-1], edges[1:], h["counts"], strict=True)
-        )
-        + f"  (p10 {g['p10']:.2f}, p25 {g['p25']:.2f}, p75 {g['p75']:.2f})"
-    )
-    for k, v in b["cosim_overhead"].items():
-        lines.append(
-            f"co-simulation overhead {k} ({v['scenario']}): {v['cosim_s']:.3f} s / bare MuJoCo "
-            f"{v['bare_mujoco_s']:.3f} s = {v['ratio']:.2f}x   (target <= 1.3)"
-        )
-    if b["tables_regen_s"] is not None:
-        lines.append(
-            f"Table 1 + Table 2 regenerated in {b['tables_regen_s']:.1f} s on "
-            f"{b['machine']['cores']} cores   (target <= 15 s)"
-        )
-    return "\n".join(lines)

@@ -497,7 +497,8 @@ def cmd_report(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from aafo_bench.bench import format_bench, run_bench
+    from aafo_bench.bench import run_bench
+    from aafo_bench.bench_format import format_bench, format_scenarios
     from aafo_bench.execute import write_json_atomic
 
     _check_outputs(args)
@@ -506,7 +507,7 @@ def cmd_bench(args) -> int:
     if args.scenario is not None and args.plot is not None:
         raise InputError("--plot draws the paper's set; it does not combine with --scenario")
     if args.scenario is not None:
-        from aafo_bench.bench import bench_scenarios, format_scenarios
+        from aafo_bench.bench import bench_scenarios
 
         # every file is checked before anything runs
         scenarios = _load_with_duration(args.scenario, args.overrides, args.duration)

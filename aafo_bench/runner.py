@@ -1,7 +1,7 @@
 """The scheduled, multi-rate co-simulation loop, for the 1-DOF ankle and the test stand.
 
 Every rate is a whole number of physics steps (checked when the scenario is validated).
-The plant sits behind a small interface (``AnkleSim`` here, ``StandSim`` for the stand):
+The plant sits behind a small interface (``ankle_sim.AnkleSim``, ``stand_sim.StandSim``):
 ``reset``, ``prepare`` (known inputs on their tick grid), ``measure``, ``apply`` the
 actuator torque, ``disturb``, ``sample`` its own signals, and ``step`` k physics steps.
 Functions of time (reference, disturbance) are evaluated vectorised before the loop.
@@ -31,11 +31,11 @@ import numpy as np
 from threadpoolctl import ThreadpoolController
 
 from aafo_bench import compiled_loop
+from aafo_bench.ankle_sim import AnkleSim
 from aafo_bench.controllers_factory import Controllers, build_controllers
 from aafo_bench.disturbances import make_disturbance
 from aafo_bench.gait import GaitReference
 from aafo_bench.params import AnkleParams, true_ankle
-from aafo_bench.plant import ACT_DISTURBANCE, ACT_TORQUE, JOINT, ankle_model
 from aafo_bench.reference import make_reference
 from aafo_bench.scenario import Scenario
 
@@ -300,63 +300,3 @@ def _run(sc: Scenario, progress) -> RunResult:
         model=model,
         frames={"t": frm_t[:i_frm], "xpos": frm_pos[:i_frm], "xquat": frm_quat[:i_frm]},
     )
-
-
-class AnkleSim:
-    """The 1-DOF ankle of eq. 1 behind the loop's plant interface.
-
-    Ideal sensors: the joint's angle and velocity at the tick (D10). The actuator torque and
-    the disturbance enter through the model's two named motors.
-    """
-
-    signals: tuple[str, ...] = ()
-    uses_disturbance_ticks = True
-    compiled_events = ("eso", "disturbance", "sample")  # what ``compiled_stretch`` runs
-
-    def __init__(self, sc: Scenario, true: AnkleParams, disturbance) -> None:
-        self.model = ankle_model(true, sc.plant.timestep_s)
-        self.data = mujoco.MjData(self.model)
-        self._dist = disturbance
-        self._ctrl_torque = self.data.actuator(ACT_TORQUE).ctrl
-        self._ctrl_dist = self.data.actuator(ACT_DISTURBANCE).ctrl
-        self._qpos = self.data.joint(JOINT).qpos
-        self._qvel = self.data.joint(JOINT).qvel
-
-    def reset(self, angle: float, velocity: float) -> None:
-        self._qpos[0], self._qvel[0] = angle, velocity
-        mujoco.mj_forward(self.model, self.data)
-
-    def measure(self, t: float) -> tuple[float, float]:
-        return float(self._qpos[0]), float(self._qvel[0])
-
-    def observe(self) -> float:
-        return float(self._qpos[0])
-
-    def prepare(self, times: np.ndarray, apply_times: np.ndarray, apply_period: int) -> None:
-        """The disturbance at every disturbance tick [N m] (zero-order hold between)."""
-        self._dist_values = np.asarray(self._dist(times), dtype=float).tolist()
-
-    def apply(self, tau_a: float, angle: float, tick: int) -> None:
-        self._ctrl_torque[0] = tau_a
-
-    def disturb(self, k: int) -> None:
-        self._ctrl_dist[0] = self._dist_values[k]
-
-    def disturbance_torque(self) -> float:
-        return float(self._ctrl_dist[0])
-
-    def sample(self, rec: dict, i: int) -> None:
-        """No signals beyond the common ones."""
-
-    def step(self, k: int) -> None:
-        mujoco.mj_step(self.model, self.data, nstep=k)
-
-    def compiled_stretch(self, eso, mpc, periods, noise, buf, keys):
-        """The loop between controller ticks, compiled (``ankle_kernel.AnkleStretch``)."""
-        from aafo_bench.ankle_kernel import AnkleStretch
-
-        views = (self._qpos, self._qvel, self._ctrl_torque, self._ctrl_dist)
-        return AnkleStretch(
-            self.model, self.data, views, self._dist_values, eso, mpc, periods, noise, buf,
-            list(keys),
-        )  # fmt: skip

@@ -97,7 +97,7 @@ def test_every_mjcf_element_has_a_name(xml):
 
 def test_switching_off_the_contact_and_constraint_pipeline_changes_nothing(monkeypatch):
     """The model has nothing for them to act on, so a run with them on is bit-identical."""
-    from aafo_bench import runner
+    from aafo_bench import ankle_sim, runner
     from aafo_bench.plant import ankle_spec
     from aafo_bench.scenario import Scenario
 
@@ -120,7 +120,7 @@ def test_switching_off_the_contact_and_constraint_pipeline_changes_nothing(monke
         disturbance={"kind": "gait"},
     )
     a = runner.run(sc)
-    monkeypatch.setattr(runner, "ankle_model", with_pipeline)
+    monkeypatch.setattr(ankle_sim, "ankle_model", with_pipeline)
     b = runner.run(sc)
     assert b.model.opt.disableflags & off == 0
     for k in a.samples:
