@@ -297,6 +297,7 @@ def run_bench(quick: bool = False) -> dict:
         }
     gap = optimality_gap(sc, stages[:: 8 if quick else 1])
     out = {
+        "quick": quick,
         "machine": _machine(),
         "mpc_solve_us": mpc_fast,
         "mpc_solve_us_python_reference": mpc_py,

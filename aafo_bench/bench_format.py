@@ -75,3 +75,54 @@ def format_scenarios(b: dict) -> str:
             f"{name:28} {v['cosim_s']:8.3f} {v['bare_mujoco_s']:8.3f} {v['ratio']:5.2f}x   {parts}"
         )
     return "\n".join(lines)
+
+
+# What ``bench --compare`` sets side by side: (label, dotted key in the bench JSON).
+COMPARED = (
+    ("MPC solve mean [us], per stage", "mpc_solve_us.mean"),
+    ("MPC solve max [us], per stage", "mpc_solve_us.max"),
+    ("MPC solve mean [us], every call", "mpc_solve_us.all_calls.mean"),
+    ("MPC solve max [us], every call", "mpc_solve_us.all_calls.max"),
+    ("MPC solve mean [us], Python reference", "mpc_solve_us_python_reference.mean"),
+    ("ESO update mean [us]", "eso_update_us.mean"),
+    ("PD update mean [us]", "pd_update_us.mean"),
+    ("overhead, Table 1", "cosim_overhead_ratio.table1"),
+    ("overhead, Table 1 without ESO", "cosim_overhead_ratio.table1_no_eso"),
+    ("overhead, Table 2", "cosim_overhead_ratio.table2"),
+    ("Table 1 + Table 2 [s]", "tables_regen_s"),
+    ("optimality gap, median", "optimality_gap.median"),
+)
+
+
+def _get(b: dict, dotted: str) -> float | None:
+    node = b
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return float(node) if isinstance(node, int | float) and not isinstance(node, bool) else None
+
+
+def _normalised(b: dict) -> dict:
+    """Older results (before per-stage MPC figures) timed every call under mpc_solve_us."""
+    mpc = b.get("mpc_solve_us", {})
+    if isinstance(mpc, dict) and "all_calls" not in mpc:
+        return {**b, "mpc_solve_us": {"all_calls": mpc}}
+    return b
+
+
+def compare_bench(before: dict, after: dict) -> str:
+    """Two ``bench --json`` results side by side, with after / before (``-``: not measured)."""
+    before, after = _normalised(before), _normalised(after)
+    lines = []
+    if before.get("quick") != after.get("quick"):
+        lines.append("note: one of the two is a --quick run (fewer stages, no regeneration)")
+    lines.append(f"{'':40} {'before':>10} {'after':>10} {'after/before':>13}")
+    for label, key in COMPARED:
+        a, b = _get(before, key), _get(after, key)
+        if a is None and b is None:
+            continue
+        ratio = f"{b / a:13.2f}" if a and b is not None else f"{'-':>13}"
+        cells = [f"{v:10.4g}" if v is not None else f"{'-':>10}" for v in (a, b)]
+        lines.append(f"{label:40} {cells[0]} {cells[1]} {ratio}")
+    return "\n".join(lines)

@@ -236,6 +236,14 @@ def build_parser() -> argparse.ArgumentParser:
         "optimality gap's distribution, the overhead ratios (not with --scenario)",
     )
     p_bench.add_argument(
+        "--compare",
+        type=Path,
+        default=None,
+        metavar="OLD_JSON",
+        help="also print each headline figure beside the same figure in OLD_JSON (an earlier "
+        "--json) and their ratio: before and after a change",
+    )
+    p_bench.add_argument(
         "--scenario",
         type=Path,
         nargs="+",
@@ -496,6 +504,21 @@ def cmd_report(args) -> int:
     return 0
 
 
+def _read_bench_json(path: Path) -> dict:
+    """An earlier ``bench --json``, checked before anything runs."""
+    import json
+
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"--compare {path}: no such file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"--compare {path}: not a JSON file ({exc})") from None
+    if not isinstance(data, dict) or "mpc_solve_us" not in data:
+        raise InputError(f"--compare {path}: not a `bench --json` result (no mpc_solve_us)")
+    return data
+
+
 def cmd_bench(args) -> int:
     from aafo_bench.bench import run_bench
     from aafo_bench.bench_format import format_bench, format_scenarios
@@ -504,8 +527,9 @@ def cmd_bench(args) -> int:
     _check_outputs(args)
     if args.scenario is None and (args.overrides or args.duration is not None):
         raise InputError("--set and --duration need --scenario (the paper's set is fixed)")
-    if args.scenario is not None and args.plot is not None:
-        raise InputError("--plot draws the paper's set; it does not combine with --scenario")
+    if args.scenario is not None and (args.plot is not None or args.compare is not None):
+        raise InputError("--plot and --compare are for the paper's set, not --scenario")
+    before = _read_bench_json(args.compare) if args.compare is not None else None
     if args.scenario is not None:
         from aafo_bench.bench import bench_scenarios
 
@@ -526,6 +550,11 @@ def cmd_bench(args) -> int:
             from aafo_bench.bench_plot import write_bench_figure
 
             write_bench_figure(args.plot, result)
+        if before is not None:
+            from aafo_bench.bench_format import compare_bench
+
+            print(f"\ncompared with {args.compare}:")
+            print(compare_bench(before, result))
     if args.json is not None:
         write_json_atomic(args.json, result)
     return 0

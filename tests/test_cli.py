@@ -320,7 +320,10 @@ def test_bench_measures_a_users_scenario(tmp_path, capsys):
         (["--scenario", "{good}", "--duration", "30000"], "with --duration 30000: duration_s"),
         (["--json", "{afile}/b.json", "--quick"], "cannot create a file under"),
         (["--plot", "{folder}", "--quick"], "is a folder, expected a file name"),
-        (["--scenario", "{good}", "--plot", "p.png"], "does not combine with --scenario"),
+        (["--scenario", "{good}", "--plot", "p.png"], "not --scenario"),
+        (["--compare", "{folder}/none.json"], "none.json: no such file"),
+        (["--compare", "{good}"], "not a JSON file"),
+        (["--compare", "{afile}"], "not a JSON file"),
     ],
 )
 def test_bench_rejects_bad_input_with_one_message(tmp_path, capsys, args, needle):
