@@ -115,7 +115,7 @@ def compare_bench(before: dict, after: dict) -> str:
     """Two ``bench --json`` results side by side, with after / before (``-``: not measured)."""
     before, after = _normalised(before), _normalised(after)
     lines = []
-    if before.get("quick") != after.get("quick"):
+    if bool(before.get("quick")) != bool(after.get("quick")):  # older results: not quick
         lines.append("note: one of the two is a --quick run (fewer stages, no regeneration)")
     lines.append(f"{'':40} {'before':>10} {'after':>10} {'after/before':>13}")
     for label, key in COMPARED:
