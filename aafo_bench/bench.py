@@ -92,10 +92,9 @@ def mpc_stages(path: Path) -> tuple[list[Stage], object]:
 def time_mpc(sc, stages, backend: str, repeat: int = 3) -> dict[str, float]:
     """Per-solve wall time [us] of the paper's MPC (initial horizon + 50 iterations).
 
-    Every stage is solved ``repeat`` times. The headline figures take, per stage, the
-    fastest of its repeats: the solver's own cost, without the interruptions a desktop OS
-    (here a shared VM) inflicts on any single call; ``all_calls`` keeps every call, the
-    interruptions included.
+    Every stage is solved ``repeat`` times. The headline figures are over every call, as
+    the paper's are, the interruptions of the OS (here a shared VM) included. ``per_stage``
+    takes, per stage, the fastest of its repeats: the solver's own cost without them.
     """
     cfg = sc.controller.model_copy(update={"backend": backend})
     mpc = build_mpc(cfg, nominal_params(sc))
@@ -114,9 +113,9 @@ def time_mpc(sc, stages, backend: str, repeat: int = 3) -> dict[str, float]:
         gc.enable()
     us = out / 1e3
     return {
-        **_stats(us.min(axis=0)),
+        **_stats(us.ravel()),
         "repeats": repeat,
-        "all_calls": _stats(us.ravel()),
+        "per_stage": _stats(us.min(axis=0)),
         "per_stage_us": us.min(axis=0).tolist(),  # for bench --plot
         "all_calls_us": us.ravel().tolist(),
     }

@@ -17,11 +17,12 @@ def format_bench(b: dict) -> str:
         machine_line(b),
         "per call [us]            mean      std      max   | paper C++ mean / std / max",
         f"MPC (numba kernel)  {m['mean']:9.2f}{m['std']:9.2f}{m['max']:9.1f}   | "
-        f"{p['mpc']['mean']} / {p['mpc']['std']} / {p['mpc']['max']}   (target <= 20 / - / 100)",
+        f"{p['mpc']['mean']} / {p['mpc']['std']} / {p['mpc']['max']}   (target <= 20 / - / 100; "
+        "every call, the OS's interruptions included)",
+        f"  per stage         {m['per_stage']['mean']:9.2f}{m['per_stage']['std']:9.2f}"
+        f"{m['per_stage']['max']:9.1f}   | (the fastest of each stage's {m['repeats']} solves: "
+        "the solver's own cost)",
         f"MPC (Python ref.)   {mp['mean']:9.2f}{mp['std']:9.2f}{mp['max']:9.1f}   |",
-        f"MPC, every call     {m['all_calls']['mean']:9.2f}{m['all_calls']['std']:9.2f}"
-        f"{m['all_calls']['max']:9.1f}   | (the rows above: per stage the fastest of "
-        f"{m['repeats']} solves; this row: every call, the OS's interruptions included)",
         f"ESO update          {b['eso_update_us']['mean']:9.2f}"
         f"{b['eso_update_us']['std']:9.2f}{b['eso_update_us']['max']:9.1f}   | "
         f"{p['eso']['mean']} / {p['eso']['std']} / {p['eso']['max']}   (target <= 5; the "
@@ -79,10 +80,10 @@ def format_scenarios(b: dict) -> str:
 
 # What ``bench --compare`` sets side by side: (label, dotted key in the bench JSON).
 COMPARED = (
-    ("MPC solve mean [us], per stage", "mpc_solve_us.mean"),
-    ("MPC solve max [us], per stage", "mpc_solve_us.max"),
-    ("MPC solve mean [us], every call", "mpc_solve_us.all_calls.mean"),
-    ("MPC solve max [us], every call", "mpc_solve_us.all_calls.max"),
+    ("MPC solve mean [us]", "mpc_solve_us.mean"),
+    ("MPC solve max [us]", "mpc_solve_us.max"),
+    ("MPC solve mean [us], per stage fastest", "mpc_solve_us.per_stage.mean"),
+    ("MPC solve max [us], per stage fastest", "mpc_solve_us.per_stage.max"),
     ("MPC solve mean [us], Python reference", "mpc_solve_us_python_reference.mean"),
     ("ESO update mean [us]", "eso_update_us.mean"),
     ("PD update mean [us]", "pd_update_us.mean"),
@@ -103,17 +104,8 @@ def _get(b: dict, dotted: str) -> float | None:
     return float(node) if isinstance(node, int | float) and not isinstance(node, bool) else None
 
 
-def _normalised(b: dict) -> dict:
-    """Older results (before per-stage MPC figures) timed every call under mpc_solve_us."""
-    mpc = b.get("mpc_solve_us", {})
-    if isinstance(mpc, dict) and "all_calls" not in mpc:
-        return {**b, "mpc_solve_us": {"all_calls": mpc}}
-    return b
-
-
 def compare_bench(before: dict, after: dict) -> str:
     """Two ``bench --json`` results side by side, with after / before (``-``: not measured)."""
-    before, after = _normalised(before), _normalised(after)
     lines = []
     if bool(before.get("quick")) != bool(after.get("quick")):  # older results: not quick
         lines.append("note: one of the two is a --quick run (fewer stages, no regeneration)")

@@ -42,8 +42,8 @@ def bench_figure(b: dict):
     ax_mpc.set_yscale("log")
     ax_mpc.set_ylim(bottom=0.8)  # a single slow call stays visible
     ax_mpc.set_title(
-        f"MPC: mean {b['mpc_solve_us']['mean']:.1f} us, max {b['mpc_solve_us']['max']:.1f} us "
-        f"per stage over {us.size} Table 1 stages"
+        f"MPC over {us.size} Table 1 stages: every call mean {every.mean():.1f} us, max "
+        f"{every.max():.1f} us; per stage fastest max {us.max():.1f} us"
     )
     ax_mpc.legend(fontsize=7)
 
