@@ -225,27 +225,25 @@ def _run(sc: Scenario, progress) -> RunResult:
         )
     while True:
         t = tick * dt
-        if tick % p_ctl == 0 or (p_eso and tick % p_eso == 0):  # the controllers' grid
+        at_ctl = tick % p_ctl == 0
+        at_eso = p_eso > 0 and tick % p_eso == 0
+        if at_ctl or at_eso:  # the controllers' grid: read the sensors
             angle, velocity = measure(t)
             if noise_draws is not None:
                 angle += noise_draws[tick // p_apply]
-        if p_eso and tick % p_eso == 0 and tick > 0:
+        if at_eso and tick > 0:
             t0 = perf()
             u_d = eso.update(angle, tau_sum / p_eso)
             timing["eso"].append(perf() - t0)
             timing_t["eso"].append(t)
             tau_sum = 0.0
-        new_torque = False
-        if tick % p_ctl == 0:
+        if at_ctl:
             u = ctl.step(tick // p_ctl, angle, velocity, timing)
             timing_t[ctl_part].append(t)
             if mpc is not None:
                 mpc_c0.append(mpc.last.initial_cost)
                 mpc_c.append(mpc.last.cost)
-            new_torque = True
-        elif p_eso and tick % p_eso == 0:
-            new_torque = True
-        if new_torque:
+        if at_ctl or at_eso:  # a new actuator torque
             tau_a = u - u_d
             apply(tau_a, angle, tick)
         if tick % p_dist == 0:

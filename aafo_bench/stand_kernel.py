@@ -72,6 +72,7 @@ def advance(m_addr, d_addr, qpos, ctrl, act_length, act_force, site_xpos, xancho
         ``(tick_end, i_smp)``.
     """
     tau_a, tau_sum = s[TAU_A], s[TAU_SUM]
+    quantize = c[QUANTIZE] != 0.0
     t = tick
     while True:
         k = min(p_smp - t % p_smp, tick_end - t)
@@ -82,7 +83,6 @@ def advance(m_addr, d_addr, qpos, ctrl, act_length, act_force, site_xpos, xancho
         t += k
         if t >= tick_end:
             break
-        quantize = c[QUANTIZE] != 0.0
         foot, top, pivot = (
             site_xpos[ix[ANCHOR_FOOT]],
             site_xpos[ix[ANCHOR_TOP]],

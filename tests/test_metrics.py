@@ -26,8 +26,30 @@ def test_each_parts_budget_is_its_period():
         eso={"enabled": True, "rate_hz": 2000.0},
         metrics={"settle_s": 0.0},
     )
-    timing = compute_metrics(run(sc))["timing_us"]
+    res = run(sc)
+    timing = compute_metrics(res)["timing_us"]
     assert timing["mpc"]["budget_us"] == 10_000.0
     assert timing["eso"]["budget_us"] == 500.0
-    # the compiled MPC (its kernels loaded when it is built) takes ~20 us of its 10 ms slot
-    assert timing["mpc"]["over_budget"] == 0 and timing["mpc"]["calls"] == 6
+    assert timing["mpc"]["calls"] == 6
+    # counted from the raw per-call times, not asserted against the clock
+    assert timing["mpc"]["over_budget"] == int(np.sum(res.timing_ns["mpc"] > 10_000_000))
+
+
+def test_the_compiled_mpc_loads_its_kernels_when_it_is_built(monkeypatch):
+    """So that numba's start-up never counts as the first timed solve (no clock involved)."""
+    from aafo_bench.controllers_factory import build_mpc
+    from aafo_bench.params import NOMINAL_ANKLE
+    from aafo_bench.scenario import MPCConfig
+    from controllers.mpc import CompiledMPCController
+
+    calls = []
+    original = CompiledMPCController.step
+
+    def spy(self, *args, **kw):
+        calls.append(args)
+        return original(self, *args, **kw)
+
+    monkeypatch.setattr(CompiledMPCController, "step", spy)
+    mpc = build_mpc(MPCConfig(kind="mpc", backend="numba"), NOMINAL_ANKLE)
+    assert len(calls) == 1  # one solve while being built
+    assert mpc.last is None  # and it leaves no result behind

@@ -107,7 +107,10 @@ COMPILED_CASES = {
         metrics={"sample_hz": 400.0, "disturbance_hz": 250.0, "settle_s": 0.1},
     ),
     "mpc without ESO, PME2": dict(eso={"enabled": False}, plant={"variant": "pme2"}),
-    "pd without ESO": dict(controller={"kind": "pd"}, eso={"enabled": False}),
+    # samples between the PD's 1 kHz ticks, so the kernel runs (at 1 kHz it would not)
+    "pd without ESO, 2 kHz samples": dict(
+        controller={"kind": "pd"}, eso={"enabled": False}, metrics={"sample_hz": 2000.0}
+    ),
 }
 
 
