@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from aafo_bench.loader import InputError
+from aafo_bench.loader import InputError, with_duration
 from aafo_bench.scenario import Bound, Scenario
 
 
@@ -98,13 +98,10 @@ def _kind(value: Any) -> str:
 
 def probe_metrics(sc: Scenario) -> dict[str, Any]:
     """The metrics.json of a one-physics-step run of ``sc``: every key a full run writes."""
-    from aafo_bench.execute import simulate
     from aafo_bench.metrics import compute_metrics
+    from aafo_bench.runner import run
 
-    data = sc.model_dump()
-    data["duration_s"] = sc.plant.timestep_s
-    data["metrics"]["settle_s"] = 0.0
-    return compute_metrics(simulate(type(sc).model_validate(data)))
+    return compute_metrics(run(with_duration(sc, sc.plant.timestep_s, settle_s=0.0)))
 
 
 def validate_names(scenarios: list[Scenario], files: list[Path]) -> None:

@@ -19,7 +19,13 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from aafo_bench import __version__
-from aafo_bench.loader import InputError, format_validation, load_all, scenario_files
+from aafo_bench.loader import (
+    InputError,
+    format_validation,
+    load_all,
+    scenario_files,
+    with_duration,
+)
 from aafo_bench.reproduce import TABLES
 
 EPILOG = """\
@@ -276,12 +282,8 @@ def _load_with_duration(paths, overrides, duration):
         raise InputError(f"--duration: must be a positive number of seconds (got {duration!r})")
     out, errors = [], []
     for f, sc in zip(scenario_files(paths), scenarios, strict=True):
-        data = sc.model_dump()
-        data["duration_s"] = duration
-        if data["metrics"]["settle_s"] >= duration:
-            data["metrics"]["settle_s"] = 0.0
         try:
-            out.append(type(sc).model_validate(data))
+            out.append(with_duration(sc, duration))
         except ValidationError as exc:  # e.g. too many physics steps for the new duration
             errors.append(format_validation(Path(f"{f} with --duration {duration:g}"), exc))
     if errors:
@@ -359,7 +361,6 @@ def _run_all(args, scenarios, sources, out_dir, stream=sys.stdout, recorder=None
         scenarios,
         out_dir,
         args.jobs,
-        record=recorder is not None,
         sources=sources,
         recorder=recorder,
     )
@@ -487,8 +488,7 @@ def cmd_view(args) -> int:
 def cmd_report(args) -> int:
     from aafo_bench.report import find_runs, load_run, table_problems, write_figure, write_tables
 
-    if args.out.exists() and not args.out.is_dir():
-        raise InputError(f"--out {args.out}: exists and is not a folder")
+    _check_outputs(args)
     runs = find_runs(args.paths)
     loaded = [load_run(r)[0] for r in runs]  # every run readable before anything is written
     for run in runs:

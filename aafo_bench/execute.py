@@ -60,11 +60,6 @@ def write_samples(path: Path, samples: dict[str, np.ndarray]) -> None:
     write_bytes_atomic(path, buf.getvalue())
 
 
-def simulate(sc: Scenario, progress: Callable | None = None) -> RunResult:
-    """Run one scenario on the plant it names."""
-    return run(sc, progress=progress)
-
-
 def scenario_text(sc: Scenario) -> str:
     """The resolved scenario as YAML, for a recording whose source file is not known."""
     import yaml
@@ -74,38 +69,10 @@ def scenario_text(sc: Scenario) -> str:
     )
 
 
-def run_one(
-    sc: Scenario,
-    out_dir: Path | None,
-    progress: Callable | None = None,
-    *,
-    record: bool = False,
-    scenario_yaml: str | None = None,
-) -> dict:
-    """Run a scenario and, if ``out_dir`` is given, write its outputs under ``out_dir/<name>``.
-
-    Args:
-        sc: a validated scenario.
-        out_dir: where to write ``<name>/metrics.json``, ``scenario.json``, ``samples.npz``;
-            None writes nothing.
-        progress: optional ``callable(fraction)``.
-        record: also write ``<name>/recording.rrd`` (in this process).
-        scenario_yaml: the scenario file's text for the recording (default: the resolved
-            scenario as YAML).
-
-    Returns:
-        The metrics.json content.
-    """
-    result, metrics = _simulate_and_save(sc, out_dir, progress)
-    if record and out_dir is not None:
-        _record(out_dir / sc.name / RECORDING, result, metrics, scenario_yaml or scenario_text(sc))
-    return metrics
-
-
 def _simulate_and_save(
     sc: Scenario, out_dir: Path | None, progress: Callable | None = None
 ) -> tuple[RunResult, dict]:
-    result = simulate(sc, progress=progress)
+    result = run(sc, progress=progress)
     metrics = compute_metrics(result)
     if out_dir is not None:
         folder = out_dir / sc.name
@@ -118,12 +85,6 @@ def _simulate_and_save(
 def _worker(sc: Scenario, out_dir: Path | None, keep: bool) -> tuple[RunResult | None, dict]:
     result, metrics = _simulate_and_save(sc, out_dir)
     return (result if keep else None), metrics
-
-
-def _record(path: Path, result: RunResult, metrics: dict, scenario_yaml: str) -> None:
-    from aafo_bench.recording import write_recording
-
-    write_recording(path, result, metrics, scenario_yaml)
 
 
 def _mp_context():
@@ -149,7 +110,6 @@ def run_many(
     out_dir: Path | None,
     jobs: int | None = None,
     *,
-    record: bool = False,
     sources: list[str] | None = None,
     recorder: Recorder | None = None,
 ) -> Iterator[tuple[int, dict]]:
@@ -159,20 +119,15 @@ def run_many(
         scenarios: validated scenarios.
         out_dir: output folder, or None to write nothing.
         jobs: simulation processes (default: one per core); 1 runs them in this process.
-        record: write each scenario's ``recording.rrd`` (only with ``out_dir``).
         sources: each scenario's YAML text, stored in its recording.
-        recorder: the writer of the recordings, if the caller started one already (it
-            stays open); by default one is started here and closed at the end.
+        recorder: the writer of the recordings (the caller starts and closes it); each
+            scenario's ``recording.rrd`` is written through it when given with ``out_dir``.
 
     Every recording is on disk when the iteration ends.
     """
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(scenarios)))
-    record = record and out_dir is not None
-    own = record and recorder is None
-    if own:
-        recorder = Recorder()
-    elif not record:
-        recorder = None
+    if out_dir is None:
+        recorder = None  # nothing is written, recordings neither
 
     def finished(i: int, result: RunResult | None, metrics: dict) -> None:
         if recorder is not None and result is not None:
@@ -180,31 +135,27 @@ def run_many(
             text = sources[i] if sources is not None else scenario_text(sc)
             recorder.submit(out_dir / sc.name / RECORDING, result, metrics, text)
 
-    try:
-        if jobs == 1:
-            for i, sc in enumerate(scenarios):
-                progress = _tty_progress(sc.name)
-                result, metrics = _simulate_and_save(sc, out_dir, progress)
-                if progress is not None:
-                    sys.stderr.write("\r\033[K")
+    if jobs == 1:
+        for i, sc in enumerate(scenarios):
+            progress = _tty_progress(sc.name)
+            result, metrics = _simulate_and_save(sc, out_dir, progress)
+            if progress is not None:
+                sys.stderr.write("\r\033[K")
+            finished(i, result, metrics)
+            yield i, metrics
+    else:
+        keep = recorder is not None
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context()) as pool:
+            # Longest first, so no core idles at the end (results keep their index).
+            order = sorted(range(len(scenarios)), key=lambda i: -_cost(scenarios[i]))
+            futures = {pool.submit(_worker, scenarios[i], out_dir, keep): i for i in order}
+            for fut in as_completed(futures):
+                i = futures[fut]
+                result, metrics = fut.result()
                 finished(i, result, metrics)
                 yield i, metrics
-        else:
-            keep = recorder is not None
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context()) as pool:
-                # Longest first, so no core idles at the end (results keep their index).
-                order = sorted(range(len(scenarios)), key=lambda i: -_cost(scenarios[i]))
-                futures = {pool.submit(_worker, scenarios[i], out_dir, keep): i for i in order}
-                for fut in as_completed(futures):
-                    i = futures[fut]
-                    result, metrics = fut.result()
-                    finished(i, result, metrics)
-                    yield i, metrics
-        if recorder is not None:
-            recorder.finish()
-    finally:
-        if own:
-            recorder.close()
+    if recorder is not None:
+        recorder.finish()
 
 
 def _cost(sc: Scenario) -> float:

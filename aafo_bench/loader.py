@@ -191,3 +191,21 @@ def load_all(paths: list[Path], overrides: list[str] | None = None) -> list[Scen
     if errors:
         raise InputError("\n".join(errors))
     return scenarios
+
+
+def with_duration(sc: Scenario, duration: float, settle_s: float | None = None) -> Scenario:
+    """``sc`` run for ``duration`` [s], validated again (may raise ``ValidationError``).
+
+    Args:
+        sc: a validated scenario.
+        duration: the new ``duration_s`` [s].
+        settle_s: the new ``metrics.settle_s`` [s]; by default kept, or 0 when it would
+            fall at or past the new end.
+    """
+    data = sc.model_dump()
+    data["duration_s"] = duration
+    if settle_s is not None:
+        data["metrics"]["settle_s"] = settle_s
+    elif data["metrics"]["settle_s"] >= duration:
+        data["metrics"]["settle_s"] = 0.0
+    return type(sc).model_validate(data)

@@ -32,7 +32,8 @@ def test_the_figure_shows_the_measurements_beside_the_papers_figures():
     # every stage, and every call (the 4 ms outlier included), lands in a bin
     per_stage, every = ax_mpc.containers[0], ax_mpc.patches[-1]
     assert sum(p.get_height() for p in per_stage) == 441
-    assert every.get_path().vertices[:, 0].max() >= 4000.0
+    v = every.get_path().vertices  # the step outline: (bin edge, count) pairs
+    assert v[v[:, 0] >= 4000.0, 1].max() >= 1  # the outlier's bin holds a count
     assert sum(p.get_height() for p in ax_gap.patches) == 441
     assert [p.get_width() for p in ax_over.patches] == [1.12, 1.15]
     assert any(float(line.get_xdata()[0]) == 1.3 for line in ax_over.get_lines())

@@ -205,6 +205,7 @@ def test_out_below_a_file(tmp_path, capsys):
     path = write_scenario(tmp_path / "s.yaml")
     rc, out, err = run_main(capsys, "run", str(path), "--out", str(blocker / "sub"))
     assert_rejected(rc, out, err, ["--out", "cannot create"], blocker / "sub", path)
+    assert blocker.read_text() == "x"  # the file in the way is left as it was
 
 
 def test_yaml11_quirks(tmp_path):

@@ -140,8 +140,12 @@ def test_reproduce_markdown(tmp_path, capsys):
     )
     assert rc == 0, err
     table = parse_markdown(md.read_text())
-    for r in json.loads(js.read_text())["rows"]:
+    rows_ = json.loads(js.read_text())["rows"]
+    assert len(rows_) == len(CONTROLLERS_TABLE1) * len(DISTURBANCES_TABLE1)  # not vacuous
+    for r in rows_:
         cell = table[r["controller"]][DISTURBANCES_TABLE1.index(r["disturbance"])]
         assert cell.endswith(f"({r['ratio']:.2f})")
         paper = float(cell.split(" / ")[1].split(" (")[0])
-        assert np.isclose(paper, r["paper"] * 1e3, rtol=5e-3)
+        assert np.isclose(
+            paper, TABLE1_RMSE_RAD[(r["controller"], r["disturbance"])] * 1e3, rtol=5e-3
+        )
