@@ -18,7 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from aafo_bench.controllers_factory import build_controllers, build_mpc
+from aafo_bench.controllers_factory import build_eso, build_mpc
 from aafo_bench.execute import run_many
 from aafo_bench.loader import load_all, load_scenario
 from aafo_bench.metrics import compute_metrics
@@ -34,6 +34,7 @@ from controllers.mpc_problem import Stage
 TABLE1_CASE = "table1/mpc_eso__gait.yaml"
 TABLE1_NO_ESO_CASE = "table1/mpc__gait.yaml"  # same controller, no per-step observer
 TABLE2_CASE = "table2/mpc_eso__heavy.yaml"
+REPEATS = 5  # interleaved co-simulation / bare pairs per overhead ratio (the median is kept)
 
 
 @contextlib.contextmanager
@@ -112,11 +113,12 @@ def time_mpc(sc, stages, backend: str, repeat: int = 3) -> dict[str, float]:
     finally:
         gc.enable()
     us = out / 1e3
+    fastest = us.min(axis=0)
     return {
         **_stats(us.ravel()),
         "repeats": repeat,
-        "per_stage": _stats(us.min(axis=0)),
-        "per_stage_us": us.min(axis=0).tolist(),  # for bench --plot
+        "per_stage": _stats(fastest),
+        "per_stage_us": fastest.tolist(),  # for bench --plot
         "all_calls_us": us.ravel().tolist(),
     }
 
@@ -156,11 +158,7 @@ GAP_BINS = (1.0, 1.01, 1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0, np.inf)
 
 def time_eso_pd(sc, n: int = 20000) -> tuple[dict, dict]:
     """Per-call time [us] of an ESO update and a PD update."""
-    ctl = build_controllers(
-        sc.model_copy(update={"eso": sc.eso.model_copy(update={"enabled": True})}),
-        nominal_params(sc),
-    )
-    eso = ctl.eso
+    eso = build_eso(sc.eso, nominal_params(sc))
     eso.reset(0.0, 0.0, 0.0)
     from controllers.pd import PDController
 
@@ -190,11 +188,7 @@ def time_eso_kernel(sc, n: int = 20000, repeat: int = 5) -> dict[str, float]:
     """
     from controllers import eso_kernel
 
-    ctl = build_controllers(
-        sc.model_copy(update={"eso": sc.eso.model_copy(update={"enabled": True})}),
-        nominal_params(sc),
-    )
-    p = eso_kernel.pack_params(ctl.eso)
+    p = eso_kernel.pack_params(build_eso(sc.eso, nominal_params(sc)))
     rng = np.random.default_rng(0)
     angles, taus = rng.normal(0, 0.01, n), rng.normal(0, 5.0, n)
     eso_kernel.update_many(np.zeros(3), p, angles[:10], taus[:10])  # load the kernel
@@ -207,7 +201,7 @@ def time_eso_kernel(sc, n: int = 20000, repeat: int = 5) -> dict[str, float]:
     return {"mean": best / n / 1e3, "updates": n, "alphas": list(sc.eso.alphas)}
 
 
-def overhead_ratio(path: Path | Scenario, repeat: int = 5) -> dict[str, float]:
+def overhead_ratio(path: Path | Scenario, repeat: int = REPEATS) -> dict[str, float]:
     """Co-simulation wall time over bare ``mj_step`` of the same model for the same time.
 
     Each is the median of ``repeat`` runs, the two interleaved so that a slow spell of the
@@ -227,17 +221,16 @@ def overhead_ratio(path: Path | Scenario, repeat: int = 5) -> dict[str, float]:
     nominal = nominal_params(sc)
     gait = gait_of(sc)
     n = round(sc.duration_s / sc.plant.timestep_s)
+    ref = make_reference(sc.reference, gait)
+    # the run's initial state (the stand assembled, its delay line full), inputs held
+    th0 = float(np.asarray(ref.angle(np.zeros(1)))[0])
+    om0 = float(np.asarray(ref.velocity(np.zeros(1)))[0])
     cosims, bares = [], []
-    timing = {}
     for _ in range(repeat):
         res = run(sc)
         cosims.append(res.wall_time_s)
-        timing = compute_metrics(res)["timing_us"]  # the last run's per-call timings
-        ref = make_reference(sc.reference, gait)
         plant = make_plant(sc, nominal, gait, ref)
-        # the run's initial state (the stand assembled, its delay line full), inputs held
-        plant.reset(float(np.asarray(ref.angle(np.zeros(1)))[0]),
-                    float(np.asarray(ref.velocity(np.zeros(1)))[0]))  # fmt: skip
+        plant.reset(th0, om0)
         t0 = time.perf_counter()
         mujoco.mj_step(plant.model, plant.data, nstep=n)
         bares.append(time.perf_counter() - t0)
@@ -251,14 +244,14 @@ def overhead_ratio(path: Path | Scenario, repeat: int = 5) -> dict[str, float]:
         "repeats": repeat,
         "cosim_s_each": cosims,
         "bare_mujoco_s_each": bares,
-        "timing_us": timing,
+        "timing_us": compute_metrics(res)["timing_us"],  # the last run's per-call timings
     }
 
 
 def bench_scenarios(scenarios: list[Scenario], quick: bool = False) -> dict:
     """``bench --scenario``: a user's scenarios, each one's overhead and controller timing."""
     with one_core() as core:
-        per = {sc.name: overhead_ratio(sc, 1 if quick else 5) for sc in scenarios}
+        per = {sc.name: overhead_ratio(sc, 1 if quick else REPEATS) for sc in scenarios}
     return {"machine": _machine(), "timed_on_core": core, "scenarios": per}
 
 
@@ -283,10 +276,11 @@ def run_bench(quick: bool = False) -> dict:
     """Every measurement of ``aafo-bench bench``."""
     root = scenarios_dir()
     stages, sc = mpc_stages(root / TABLE1_CASE)
-    reps = 1 if quick else 5
+    reps = 1 if quick else REPEATS
+    some = stages[:: 8 if quick else 1]  # for the slow Python solver and the exact one
     with one_core() as core:
         mpc_fast = time_mpc(sc, stages, "numba")
-        mpc_py = time_mpc(sc, stages[:: 8 if quick else 1], "python")
+        mpc_py = time_mpc(sc, some, "python")
         eso, pd = time_eso_pd(sc)
         eso_compiled = time_eso_kernel(sc)
         overhead = {
@@ -294,7 +288,7 @@ def run_bench(quick: bool = False) -> dict:
             "table1_no_eso": overhead_ratio(root / TABLE1_NO_ESO_CASE, reps),
             "table2": overhead_ratio(root / TABLE2_CASE, reps),
         }
-    gap = optimality_gap(sc, stages[:: 8 if quick else 1])
+    gap = optimality_gap(sc, some)
     out = {
         "quick": quick,
         "machine": _machine(),

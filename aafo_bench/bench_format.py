@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+# Issue 5's targets on a 2-core machine.
+MPC_TARGET_MEAN_US = 20.0
+MPC_TARGET_MAX_US = 100.0
+ESO_TARGET_US = 5.0
+OVERHEAD_TARGET = 1.3
+REGEN_TARGET_S = 15.0
+
 
 def machine_line(b: dict) -> str:
     m, core = b["machine"], b["timed_on_core"]
@@ -17,7 +24,8 @@ def format_bench(b: dict) -> str:
         machine_line(b),
         "per call [us]            mean      std      max   | paper C++ mean / std / max",
         f"MPC (numba kernel)  {m['mean']:9.2f}{m['std']:9.2f}{m['max']:9.1f}   | "
-        f"{p['mpc']['mean']} / {p['mpc']['std']} / {p['mpc']['max']}   (target <= 20 / - / 100; "
+        f"{p['mpc']['mean']} / {p['mpc']['std']} / {p['mpc']['max']}   "
+        f"(target <= {MPC_TARGET_MEAN_US:g} / - / {MPC_TARGET_MAX_US:g}; "
         "every call, the OS's interruptions included)",
         f"  per stage         {m['per_stage']['mean']:9.2f}{m['per_stage']['std']:9.2f}"
         f"{m['per_stage']['max']:9.1f}   | (the fastest of each stage's {m['repeats']} solves: "
@@ -25,8 +33,8 @@ def format_bench(b: dict) -> str:
         f"MPC (Python ref.)   {mp['mean']:9.2f}{mp['std']:9.2f}{mp['max']:9.1f}   |",
         f"ESO update          {b['eso_update_us']['mean']:9.2f}"
         f"{b['eso_update_us']['std']:9.2f}{b['eso_update_us']['max']:9.1f}   | "
-        f"{p['eso']['mean']} / {p['eso']['std']} / {p['eso']['max']}   (target <= 5; the "
-        "Python observer)",
+        f"{p['eso']['mean']} / {p['eso']['std']} / {p['eso']['max']}   "
+        f"(target <= {ESO_TARGET_US:g}; the Python observer)",
         f"ESO, compiled loop  {b['eso_update_us_compiled']['mean']:9.3f}"
         f"{'':9}{'':9}   | (per update, {b['eso_update_us_compiled']['updates']} in one kernel "
         "call)",
@@ -52,12 +60,12 @@ def format_bench(b: dict) -> str:
     for k, v in b["cosim_overhead"].items():
         lines.append(
             f"co-simulation overhead {k} ({v['scenario']}): {v['cosim_s']:.3f} s / bare MuJoCo "
-            f"{v['bare_mujoco_s']:.3f} s = {v['ratio']:.2f}x   (target <= 1.3)"
+            f"{v['bare_mujoco_s']:.3f} s = {v['ratio']:.2f}x   (target <= {OVERHEAD_TARGET:g})"
         )
     if b["tables_regen_s"] is not None:
         lines.append(
             f"Table 1 + Table 2 regenerated in {b['tables_regen_s']:.1f} s on "
-            f"{b['machine']['cores']} cores   (target <= 15 s)"
+            f"{b['machine']['cores']} cores   (target <= {REGEN_TARGET_S:g} s)"
         )
     return "\n".join(lines)
 

@@ -11,9 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-MPC_TARGET_MEAN_US = 20.0
-MPC_TARGET_MAX_US = 100.0
-OVERHEAD_TARGET = 1.3
+from aafo_bench.bench_format import MPC_TARGET_MAX_US, MPC_TARGET_MEAN_US, OVERHEAD_TARGET
 
 
 def bench_figure(b: dict):

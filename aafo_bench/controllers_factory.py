@@ -9,7 +9,7 @@ import numpy as np
 
 from aafo_bench.params import DNSEA, AnkleParams
 from aafo_bench.reference import Reference
-from aafo_bench.scenario import MPCConfig, Scenario
+from aafo_bench.scenario import ESOConfig, MPCConfig, Scenario
 from controllers import (
     ExtendedStateObserver,
     LinearAnklePlant,
@@ -114,23 +114,25 @@ class Controllers:
         return u
 
 
+def build_eso(e: ESOConfig, nominal: AnkleParams) -> ExtendedStateObserver:
+    """The scenario's observer on the nominal model (whether or not ``e.enabled``)."""
+    return ExtendedStateObserver(
+        nominal.inertia,
+        nominal.damping,
+        nominal.stiffness,
+        1.0 / e.rate_hz,
+        e.omega0_rad_s,
+        e.alphas,
+        e.delta_rad,
+        e.include_stiffness,
+        e.substeps,
+    )
+
+
 def build_controllers(sc: Scenario, nominal: AnkleParams) -> Controllers:
     """The scenario's controllers, all built on the nominal plant parameters."""
     c = sc.controller
-    eso = None
-    if sc.eso.enabled:
-        e = sc.eso
-        eso = ExtendedStateObserver(
-            nominal.inertia,
-            nominal.damping,
-            nominal.stiffness,
-            1.0 / e.rate_hz,
-            e.omega0_rad_s,
-            e.alphas,
-            e.delta_rad,
-            e.include_stiffness,
-            e.substeps,
-        )
+    eso = build_eso(sc.eso, nominal) if sc.eso.enabled else None
     if c.kind == "pd":
         return Controllers(
             PDController(c.kp_nm_per_rad, c.kd_nms_per_rad),

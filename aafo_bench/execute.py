@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import io
 import json
-import multiprocessing
 import os
 import sys
 import time
@@ -22,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from aafo_bench.metrics import compute_metrics
-from aafo_bench.recording import Recorder
+from aafo_bench.recording import Recorder, mp_context
 from aafo_bench.runner import RunResult, run
 from aafo_bench.scenario import Scenario
 
@@ -87,13 +86,6 @@ def _worker(sc: Scenario, out_dir: Path | None, keep: bool) -> tuple[RunResult |
     return (result if keep else None), metrics
 
 
-def _mp_context():
-    # fork is cheap and shares the imported modules; elsewhere use the platform's default
-    if "fork" in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("fork")
-    return multiprocessing.get_context()
-
-
 def _tty_progress(name: str) -> Callable[[float], None] | None:
     if not sys.stderr.isatty():
         return None
@@ -145,7 +137,7 @@ def run_many(
             yield i, metrics
     else:
         keep = recorder is not None
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=_mp_context()) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp_context()) as pool:
             # Longest first, so no core idles at the end (results keep their index).
             order = sorted(range(len(scenarios)), key=lambda i: -_cost(scenarios[i]))
             futures = {pool.submit(_worker, scenarios[i], out_dir, keep): i for i in order}

@@ -459,7 +459,7 @@ def _log_signals(rec, rr, series: list[Series]) -> None:
         )
 
 
-def _mp_context():
+def mp_context():
     """fork where there is one (cheap, shares what is imported), else the platform's default."""
     if "fork" in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("fork")
@@ -495,7 +495,7 @@ class Recorder:
         self._jobs = 0
         if "rerun" in sys.modules:
             return
-        ctx = _mp_context()
+        ctx = mp_context()
         self._todo, self._done = ctx.Queue(), ctx.Queue()
         self._proc = ctx.Process(
             target=_writer, args=(self._todo, self._done), name="aafo-bench-recorder", daemon=True
