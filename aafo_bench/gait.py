@@ -56,10 +56,7 @@ class FourierSeries:
         set_(self, "_c", (c, 1j * w * c, -(w**2) * c))  # value, d1, d2 coefficients
 
     def _eval(self, phase, order: int):
-        if isinstance(phase, (float, int)):
-            arg = phase * self._w  # scalar fast path, called ~1000 times per simulated s
-        else:
-            arg = np.asarray(phase, dtype=float)[..., None] * self._w
+        arg = np.asarray(phase, dtype=float)[..., None] * self._w
         return (np.exp(1j * arg) @ self._c[order]).real
 
     def value(self, phase) -> np.ndarray:
@@ -151,8 +148,6 @@ class GaitReference:
         object.__setattr__(self, "_inv_period", 1.0 / float(self.period_s))
 
     def _phase(self, t):
-        if isinstance(t, (float, int)):
-            return (t * self._inv_period) % 1.0
         return np.mod(np.asarray(t, dtype=float) * self._inv_period, 1.0)
 
     def angle(self, t) -> np.ndarray:

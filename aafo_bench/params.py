@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from aafo_bench.paper import MOTOR_DELAY_S
 from controllers.torque_map import FourBarTorqueMap
 
 
@@ -148,6 +149,9 @@ class LinkBStages:
     travel: float = 6.0e-3
 
 
+_ROTOR_INERTIA = 3.85e-6  # [kg m^2], the RE 30-class rotor (MotorParams below)
+
+
 @dataclass(frozen=True)
 class MotorParams:
     """The geared DC motor (ref. [15]'s drive is not available; a common AAFO choice).
@@ -177,17 +181,17 @@ class MotorParams:
     torque_constant: float = 0.0259
     resistance: float = 0.611
     inductance: float = 0.119e-3
-    rotor_inertia: float = 3.85e-6
+    rotor_inertia: float = _ROTOR_INERTIA
     gear_ratio: float = 113.0
     supply_voltage: float = 24.0
     # Calibrated: with 2.9 A (8.5 N m at the crank) the medium and heavy springs' peaks come
     # out at the paper's 27.94 and 31.54 N m within 10 % (tests/test_stand.py); both
     # springs stall the motor, which is why the paper's two peaks are so close.
     current_limit: float = 2.9
-    delay: float = 0.090
+    delay: float = MOTOR_DELAY_S  # the paper's 90 ms
     # 15 Hz position bandwidth at zeta 0.8 on the rotor inertia: kp = J w^2, kd = 2 zeta w J.
-    position_kp: float = 3.85e-6 * (2 * math.pi * 15.0) ** 2
-    position_kd: float = 2 * 0.8 * (2 * math.pi * 15.0) * 3.85e-6
+    position_kp: float = _ROTOR_INERTIA * (2 * math.pi * 15.0) ** 2
+    position_kd: float = 2 * 0.8 * (2 * math.pi * 15.0) * _ROTOR_INERTIA
     position_rate_hz: float = 20000.0
 
     @property

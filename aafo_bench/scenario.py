@@ -19,6 +19,11 @@ from pydantic import (
     model_validator,
 )
 
+from aafo_bench.gait import (
+    PAPER_ANGLE_RANGE_RAD,
+    PAPER_GAIT_PERIOD_S,
+    PAPER_PEAK_MOMENT_NM_PER_KG,
+)
 from aafo_bench.params import MOTOR, NOMINAL_ANKLE, U_M_MAX_NM
 
 
@@ -95,10 +100,10 @@ PlantConfig = Annotated[
 class GaitConfig(_Model):
     """The Winter (2009) stride used by the gait reference and the gait disturbance."""
 
-    period_s: PosFloat = 1.1
+    period_s: PosFloat = PAPER_GAIT_PERIOD_S
     harmonics: Annotated[int, Field(ge=1, le=30)] = 10
-    angle_range_rad: PosFloat | None = 0.57
-    peak_moment_nm_per_kg: PosFloat | None = 1.35
+    angle_range_rad: PosFloat | None = PAPER_ANGLE_RANGE_RAD
+    peak_moment_nm_per_kg: PosFloat | None = PAPER_PEAK_MOMENT_NM_PER_KG
 
 
 class GaitReferenceConfig(_Model):

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from aafo_bench.paper import MOTOR_DELAY_S
 from aafo_bench.params import DNSEA, LINK_B, MOTOR, NOMINAL_ANKLE, SPRING_SETS, STAND
 from aafo_bench.stand import (
     ANKLE,
@@ -113,7 +114,7 @@ def test_gearbox_output_moves_90_ms_after_a_step_command():
     while abs(d.actuator_length[a] - start) < 1e-3 * MOTOR.gear_ratio * 0.001:
         mujoco.mj_step(m, d)
         assert d.time - t_cmd < 0.2
-    assert d.time - t_cmd == pytest.approx(MOTOR.delay, abs=1.5e-3)
+    assert d.time - t_cmd == pytest.approx(MOTOR_DELAY_S, abs=1.5e-3)  # the paper's 90 ms
 
 
 @pytest.mark.parametrize("theta", [-0.3, -0.1, 0.0, 0.12])
