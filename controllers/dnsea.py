@@ -85,8 +85,13 @@ class DnSeaPositionCommand:
 
         Clamped to the link's travel; the angle is clamped to the map's working range.
         """
+        return self._deflection(tau_ankle, self._clamp(theta))
+
+    def _clamp(self, theta: float) -> float:
         lo, hi = self.map.theta_limits
-        theta = min(max(theta, lo), hi)
+        return min(max(theta, lo), hi)
+
+    def _deflection(self, tau_ankle: float, theta: float) -> float:
         _, theta_b, psi = self.map.solve_scalar(theta)
         tension = -tau_ankle / (self.map.c * math.sin(theta_b - psi))  # rocker statics
         x = self.spring.deflection(tension)
@@ -94,10 +99,8 @@ class DnSeaPositionCommand:
 
     def crank_angle(self, tau_ankle: float, theta: float) -> float:
         """Crank angle [rad] for ankle torque tau [N m] at ankle angle theta [rad]."""
-        x = self.deflection(tau_ankle, theta)
-        lo, hi = self.map.theta_limits
-        theta = min(max(theta, lo), hi)
-        return self.map.solve_scalar(theta, self.map.b + x)[0]
+        theta = self._clamp(theta)
+        return self.map.solve_scalar(theta, self.map.b + self._deflection(tau_ankle, theta))[0]
 
     def step(self, tau_ankle: float, theta: float) -> float:
         """Motor position command [rad at the motor shaft], zero at the neutral, unloaded pose."""

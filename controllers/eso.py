@@ -88,7 +88,7 @@ class ExtendedStateObserver:
         self.alphas = tuple(float(a) for a in alphas)
         self.delta = float(delta)
         self.substeps = int(substeps)
-        self._linear = self.alphas == (1.0, 1.0, 1.0)  # fal is then the identity
+        self.linear = self.alphas == (1.0, 1.0, 1.0)  # fal is then the identity
         self._z = [0.0, 0.0, 0.0]
 
     def reset(self, angle: float = 0.0, velocity: float = 0.0, u_d: float = 0.0) -> None:
@@ -137,7 +137,7 @@ class ExtendedStateObserver:
         h = self.dt / self.substeps
         inv_j = 1.0 / self.inertia
         damping, stiffness = self.damping, self.stiffness
-        if self._linear:
+        if self.linear:
             for _ in range(self.substeps):
                 e = angle - z1
                 dz1 = z2 + b1 * e

@@ -27,7 +27,7 @@ def pack_params(eso) -> np.ndarray:
     p[7:10] = eso.alphas
     p[10] = eso.delta
     p[11] = eso.substeps
-    p[12] = 1.0 if eso.alphas == (1.0, 1.0, 1.0) else 0.0
+    p[12] = 1.0 if eso.linear else 0.0
     return p
 
 

@@ -31,8 +31,6 @@ class LinearAnklePlant:
         aug[:2, :2] = a
         aug[:2, 2] = b
         phi = expm(aug * dt)
-        self.a_cont = a
-        self.b_cont = b
         self.ad = phi[:2, :2].copy()
         self.bd = phi[:2, 2].copy()
         # Scalars for the hot loop of the MPC cost.

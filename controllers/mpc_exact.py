@@ -44,14 +44,13 @@ class ExactSolver:
     def __init__(self, max_iterations: int = 100, tol: float = 1e-12) -> None:
         self.max_iterations = int(max_iterations)
         self.tol = float(tol)
-        self._cache: dict[int, np.ndarray] = {}
 
-    def _residuals(self, problem: MPCProblem, stage: Stage, u: np.ndarray, g: np.ndarray):
+    def _residuals(self, problem: MPCProblem, stage: Stage, u: np.ndarray, g: np.ndarray, w):
         ends, starts = problem.predict(u, stage)
         m = problem.m
-        sq, sr, ss = np.sqrt(problem.q), np.sqrt(problem.r), np.sqrt(problem.s)
+        sq, sr, ss, diag_sr = w
         res = [sq * (stage.ref - ends), sr * u]
-        jac = [-sq[:, None] * g, np.diag(sr)]
+        jac = [-sq[:, None] * g, diag_sr]
         ratio = problem.ratio(starts)
         h = 1e-6
         dratio = (problem.ratio(starts + h) - problem.ratio(starts - h)) / (2 * h)
@@ -76,10 +75,9 @@ class ExactSolver:
         if problem.penalty_power != 1:
             raise ValueError("the exact solver handles the penalty weighted once (D3)")
         t0 = time.perf_counter()
-        key = id(problem)
-        g = self._cache.get(key)
-        if g is None:
-            g = self._cache[key] = _influence(problem)
+        g = _influence(problem)  # d(angle ends)/du, fixed for the solve
+        sr = np.sqrt(problem.r)
+        w = (np.sqrt(problem.q), sr, np.sqrt(problem.s), np.diag(sr))  # the weights' roots
         u = np.array(u0, dtype=float)
         c = problem.cost_reference(u, stage)
         c_init = c
@@ -87,7 +85,7 @@ class ExactSolver:
         k = 0
         evals = 1
         for k in range(1, self.max_iterations + 1):  # noqa: B007 - k is reported
-            r, jac = self._residuals(problem, stage, u, g)
+            r, jac = self._residuals(problem, stage, u, g, w)
             grad = jac.T @ r
             if np.max(np.abs(grad)) < self.tol:
                 status = "converged"

@@ -129,6 +129,7 @@ def solve_paper(u0, angle, velocity, ref, u_d, q, r, s, p, iterations, newton, e
     k = 0
     slope = np.empty(m)
     step = np.empty(m)
+    u_trial = np.empty(m)  # three buffers rotate between u, u_prev and the trial point
     for k in range(1, iterations + 1):
         dc = c - c_prev
         for j in range(m):
@@ -150,16 +151,16 @@ def solve_paper(u0, angle, velocity, ref, u_d, q, r, s, p, iterations, newton, e
         if not moved:
             stalled = True
             break
-        u_trial = np.empty(m)
         for j in range(m):
             u_trial[j] = u[j] - gamma * step[j]
         c_trial = cost(u_trial, angle, velocity, ref, u_d, q, r, s, p)
         evals += 1
         if c_trial < c:
-            u_prev, c_prev = u, c
-            u, c = u_trial, c_trial
+            u_prev, u, u_trial = u, u_trial, u_prev
+            c_prev, c = c, c_trial
             gamma = min(2.0 * gamma, 1.0)
         else:
-            u_prev, c_prev = u_trial, c_trial
+            u_prev, u_trial = u_trial, u_prev
+            c_prev = c_trial
             gamma *= 0.5
     return u, c, c_init, k, evals, stalled

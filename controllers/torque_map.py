@@ -126,10 +126,6 @@ class FourBarTorqueMap:
         psi = self.psi0 + np.asarray(theta, dtype=float)
         return self.a * np.cos(phi + np.pi / 2 - theta_b) / (self.c * np.sin(psi - theta_b))
 
-    def motor_torque(self, u_a, theta):
-        """Eq. 7: gearbox-output torque u_m [N m] for ankle torque u_a [N m] at theta [rad]."""
-        return np.asarray(u_a) * self.ratio(theta)
-
     def crank_angle(self, theta, coupler=None):
         """Crank angle phi [rad] that closes the loop at ankle angle theta [rad].
 

@@ -40,7 +40,6 @@ def test_zoh_model_matches_scipy_integration():
     )
     assert th == pytest.approx(sol.y[0, -1], abs=1e-10)
     assert om == pytest.approx(sol.y[1, -1], abs=1e-8)
-    np.testing.assert_allclose(plant.a_cont, [[0, 1], [-K / J, -B / J]])  # eq. 2 corrected
 
 
 def _random_stage(rng):

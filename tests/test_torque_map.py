@@ -41,7 +41,3 @@ def test_ratio_is_clamped_outside_the_working_range():
     assert MAP.ratio(lo - 0.3) == MAP.ratio(lo)
     assert MAP.ratio(hi + 0.3) == MAP.ratio(hi)
     assert np.all(np.isfinite(MAP.ratio(np.linspace(-2, 2, 9))))
-
-
-def test_motor_torque_is_linear_in_ankle_torque():
-    np.testing.assert_allclose(MAP.motor_torque(10.0, THETA), 10.0 * MAP.ratio(THETA))
