@@ -43,6 +43,7 @@ def build_mpc(cfg: MPCConfig, nominal: AnkleParams) -> MPCController:
         ratio=torque_map.ratio,
         penalty_power=cfg.penalty_power,
         ratio_scalar=torque_map.ratio_scalar,
+        ratio_bound=torque_map.ratio_bound(),
     )
     if cfg.solver == "exact":
         return MPCController(problem, ExactSolver(), alpha=cfg.alpha, hold_last=cfg.hold_last)

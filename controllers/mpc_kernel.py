@@ -34,11 +34,7 @@ def pack_params(problem, torque_map) -> np.ndarray:
     p[14] = torque_map.branch
     p[15:17] = torque_map.theta_limits
     p[17:21] = plant.inertia, plant.damping, plant.stiffness, plant.dt
-    lo, hi = torque_map.theta_limits
-    lo, hi = max(lo, -np.pi), min(hi, np.pi)
-    grid = np.linspace(lo, hi, 20001)
-    # 1 % above the densest sampled maximum: the map is smooth, so this bounds it.
-    p[21] = 1.01 * float(np.max(np.abs(torque_map.ratio(grid))))
+    p[21] = problem.ratio_bound
     return p
 
 
@@ -77,7 +73,7 @@ def cost(u, angle, velocity, ref, u_d, q, r, s, p):
         if i < m:
             ui = u[i]
             total += r[i] * ui * ui
-            # Exact shortcut: with |ratio| <= rmax the penalty is 0, skip the four-bar.
+            # Exact shortcut (MPCProblem.cost too): |ratio| <= rmax, so the penalty is 0.
             if abs(ui - u_d) * rmax <= umax:
                 excess = 0.0
             else:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -79,6 +80,9 @@ class MPCProblem:
         ratio_scalar: the same map for one float, used by the fast ``cost``; defaults to
             ``ratio`` called on a float.
         penalty_power: 1 weighs C_a once; 2 squares it again (the literal ``||C_a||_S^2``).
+        ratio_bound: an upper bound of ``|ratio|`` [-] (``FourBarTorqueMap.ratio_bound``);
+            where ``|u_j - u_d|`` times it is within ``u_m_max`` the penalty is zero, and the
+            fast ``cost`` skips the four-bar. The default, inf, never skips.
     """
 
     def __init__(
@@ -93,6 +97,7 @@ class MPCProblem:
         ratio: Callable[[np.ndarray], np.ndarray],
         penalty_power: int = 1,
         ratio_scalar: Callable[[float], float] | None = None,
+        ratio_bound: float = math.inf,
     ) -> None:
         if not 1 <= horizon_m <= horizon_n:
             raise ValueError(f"need 1 <= M <= N, got M={horizon_m}, N={horizon_n}")
@@ -108,6 +113,7 @@ class MPCProblem:
         self.ratio = ratio
         self.penalty_power = int(penalty_power)
         self.ratio_scalar = ratio_scalar or (lambda th: float(ratio(th)))
+        self.ratio_bound = float(ratio_bound)
         self._q = self.q.tolist()
         self._r = self.r.tolist()
         self._s = self.s.tolist()
@@ -145,6 +151,7 @@ class MPCProblem:
         a00, a01, a10, a11 = self.plant._a
         b0, b1 = self.plant._b
         q, r, s, umax, ratio = self._q, self._r, self._s, self.u_m_max, self.ratio_scalar
+        rmax = self.ratio_bound
         ref = stage.ref_list
         u_d = stage.u_d
         uu = u.tolist() if isinstance(u, np.ndarray) else u
@@ -156,7 +163,8 @@ class MPCProblem:
             if i < m:
                 ui = uu[i]
                 total += r[i] * ui * ui
-                excess = abs((ui - u_d) * ratio(th)) - umax
+                # exact shortcut: with |ratio| <= rmax the penalty is 0, skip the four-bar
+                excess = 0.0 if abs(ui - u_d) * rmax <= umax else abs((ui - u_d) * ratio(th)) - umax
                 if excess > 0.0:
                     pen = excess * excess
                     total += s[i] * (pen * pen if self.penalty_power == 2 else pen)

@@ -117,6 +117,17 @@ class FourBarTorqueMap:
         phi, theta_b, psi = self.solve_scalar(theta)
         return self.a * math.sin(theta_b - phi) / (self.c * math.sin(theta_b - psi))
 
+    def ratio_bound(self) -> float:
+        """An upper bound of ``|ratio|`` over the working range [-].
+
+        1 % above the largest value on a dense grid (the map is smooth). A penalty term with
+        ``|u - u_d| * ratio_bound() <= u_m_max`` is zero, so the MPC's cost can skip the
+        four-bar there.
+        """
+        lo, hi = self.theta_limits
+        lo, hi = max(lo, -np.pi), min(hi, np.pi)
+        return 1.01 * float(np.max(np.abs(self.ratio(np.linspace(lo, hi, 20001)))))
+
     def ratio_paper_form(self, theta):
         """Eq. 7 exactly as printed, ``a cos(th_m - th_b) / (c sin(th - th_b))`` [-].
 
