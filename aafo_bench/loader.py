@@ -12,7 +12,9 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
-from aafo_bench.scenario import Scenario
+from aafo_bench.scenario import Scenario, union_tags
+
+_UNION_TAGS = union_tags()
 
 
 class InputError(Exception):
@@ -106,7 +108,7 @@ def _format_loc(loc: tuple) -> str:
     for item in loc:
         if isinstance(item, int):
             parts.append(f"[{item}]")
-        elif item in ("pd", "mpc", "gait", "step", "none", "sine", "ankle", "stand") and parts:
+        elif item in _UNION_TAGS and parts:
             continue  # pydantic's tag of the union member, not a key of the file
         else:
             parts.append(("." if parts else "") + str(item))

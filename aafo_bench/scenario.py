@@ -7,7 +7,7 @@ is validated: a rate that is not a whole number of physics steps is an input err
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 from pydantic import (
     BaseModel,
@@ -320,3 +320,16 @@ class Scenario(_Model):
         if self.plant.variant != "nominal":
             label += " " + self.plant.variant.upper()
         return label
+
+
+def union_tags() -> frozenset[str]:
+    """The ``kind`` tag of every union member; pydantic puts them into error locations."""
+    tags: set[str] = set()
+    todo: list[type[BaseModel]] = [_Model]
+    while todo:
+        cls = todo.pop()
+        todo.extend(cls.__subclasses__())
+        field = cls.model_fields.get("kind")
+        if field is not None:
+            tags.update(get_args(field.annotation))
+    return frozenset(tags)
