@@ -50,16 +50,24 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(2)
 
 
-def _add_common(p: argparse.ArgumentParser) -> None:
+SET_HELP = (
+    "override a scenario field in every scenario, e.g. --set eso.rate_hz=200 "
+    "(repeatable; VALUE is read as YAML)"
+)
+
+
+def _add_set(p: argparse.ArgumentParser, help: str = SET_HELP) -> None:
     p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario field in every scenario, e.g. --set eso.rate_hz=200 "
-        "(repeatable; VALUE is read as YAML)",
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=help
     )
+
+
+def _add_quiet(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    _add_set(p)
     p.add_argument(
         "--jobs",
         type=int,
@@ -67,7 +75,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help="worker processes (default: one per core)",
     )
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    _add_quiet(p)
 
 
 def _add_record(p: argparse.ArgumentParser) -> None:
@@ -79,24 +87,19 @@ def _add_record(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_duration(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--duration",
-        type=float,
-        default=None,
-        metavar="S",
-        help="override duration_s (and clip metrics.settle_s) for quick looks",
-    )
+def _add_duration(
+    p: argparse.ArgumentParser,
+    help: str = "override duration_s (and clip metrics.settle_s) for quick looks",
+) -> None:
+    p.add_argument("--duration", type=float, default=None, metavar="S", help=help)
 
 
-def _add_out(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--out",
-        type=Path,
-        default=Path("runs"),
-        metavar="DIR",
-        help="output folder (default: runs)",
-    )
+def _add_out(
+    p: argparse.ArgumentParser,
+    default: Path | None = Path("runs"),
+    help: str = "output folder (default: runs)",
+) -> None:
+    p.add_argument("--out", type=Path, default=default, metavar="DIR", help=help)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -148,12 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="scenario folder (default: the shipped scenarios/<table>)",
     )
-    p_rep.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        metavar="DIR",
-        help="also write each run's metrics.json, samples.npz and recording.rrd under DIR",
+    _add_out(
+        p_rep, None, "also write each run's metrics.json, samples.npz and recording.rrd under DIR"
     )
     _add_record(p_rep)
     _add_common(p_rep)
@@ -201,14 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
         "the runs hold every cell of a paper table, also write <table>.md beside the PNGs.",
     )
     p_report.add_argument("paths", nargs="+", type=Path, metavar="RUN_DIR")
-    p_report.add_argument(
-        "--out",
-        type=Path,
-        default=Path("reports"),
-        metavar="DIR",
-        help="output folder (default: reports)",
-    )
-    p_report.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    _add_out(p_report, Path("reports"), "output folder (default: reports)")
+    _add_quiet(p_report)
 
     p_bench = sub.add_parser(
         "bench",
@@ -259,17 +252,10 @@ def build_parser() -> argparse.ArgumentParser:
         "one's co-simulation overhead over bare MuJoCo and its controllers' per-call time "
         "against their budget (their period)",
     )
-    p_bench.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="with --scenario: override a field in every scenario (repeatable; YAML value)",
+    _add_set(
+        p_bench, "with --scenario: override a field in every scenario (repeatable; YAML value)"
     )
-    p_bench.add_argument(
-        "--duration", type=float, default=None, metavar="S", help="with --scenario: run S seconds"
-    )
+    _add_duration(p_bench, "with --scenario: run S seconds")
     return parser
 
 
