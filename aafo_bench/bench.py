@@ -21,7 +21,7 @@ import numpy as np
 from aafo_bench.controllers_factory import build_eso, build_mpc
 from aafo_bench.execute import run_many
 from aafo_bench.loader import load_all, load_scenario
-from aafo_bench.metrics import compute_metrics
+from aafo_bench.metrics import compute_metrics, summary
 from aafo_bench.paper import TIMING_US
 from aafo_bench.reference import make_reference
 from aafo_bench.resources import scenarios_dir
@@ -59,13 +59,7 @@ def one_core():
 
 
 def _stats(us: np.ndarray) -> dict[str, float]:
-    return {
-        "mean": float(us.mean()),
-        "std": float(us.std()),
-        "max": float(us.max()),
-        "p99": float(np.percentile(us, 99)),
-        "calls": int(us.size),
-    }
+    return {**summary(us), "p99": float(np.percentile(us, 99))}
 
 
 def mpc_stages(path: Path) -> tuple[list[Stage], object]:

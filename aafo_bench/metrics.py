@@ -10,6 +10,14 @@ from aafo_bench import __version__
 from aafo_bench.runner import RunResult
 
 
+def summary(values: np.ndarray) -> dict[str, float]:
+    """``mean``, ``std``, ``max`` and ``calls`` of per-call values (zeros when there are none)."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return {"mean": 0.0, "std": 0.0, "max": 0.0, "calls": 0}
+    return {"mean": float(v.mean()), "std": float(v.std()), "max": float(v.max()), "calls": v.size}
+
+
 def timing_stats(ns: np.ndarray, budget_us: float) -> dict[str, float]:
     """Per-call times in microseconds, against the part's real-time budget.
 
@@ -22,16 +30,8 @@ def timing_stats(ns: np.ndarray, budget_us: float) -> dict[str, float]:
         calls that took longer than their period).
     """
     us = np.asarray(ns, dtype=float) / 1e3
-    out = {"budget_us": float(budget_us), "over_budget": int(np.sum(us > budget_us))}
-    if us.size == 0:
-        return {"mean": 0.0, "std": 0.0, "max": 0.0, "calls": 0, **out}
-    return {
-        "mean": float(us.mean()),
-        "std": float(us.std()),
-        "max": float(us.max()),
-        "calls": int(us.size),
-        **out,
-    }
+    over = int(np.sum(us > budget_us))
+    return {**summary(us), "budget_us": float(budget_us), "over_budget": over}
 
 
 def settling_time(t: np.ndarray, y: np.ndarray, t_step: float, band: float) -> float:
