@@ -260,21 +260,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load_with_duration(paths, overrides, duration):
-    """Load scenarios; ``--duration`` shortens each run (a settle_s past the end becomes 0)."""
+    """Load scenarios; ``--duration`` shortens each run (a settle_s past the end becomes 0).
+
+    Returns:
+        ``(scenarios, files)``, in the same order (``load_all`` reads ``scenario_files``).
+    """
     scenarios = load_all(paths, overrides)
+    files = scenario_files(paths)
     if duration is None:
-        return scenarios
+        return scenarios, files
     if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"--duration: must be a positive number of seconds (got {duration!r})")
     out, errors = [], []
-    for f, sc in zip(scenario_files(paths), scenarios, strict=True):
+    for f, sc in zip(files, scenarios, strict=True):
         try:
             out.append(with_duration(sc, duration))
         except ValidationError as exc:  # e.g. too many physics steps for the new duration
             errors.append(format_validation(Path(f"{f} with --duration {duration:g}"), exc))
     if errors:
         raise InputError("\n".join(errors))
-    return out
+    return out, files
 
 
 def _sources(files: list[Path], overrides: list[str], duration: float | None) -> list[str]:
@@ -293,8 +298,7 @@ def _sources(files: list[Path], overrides: list[str], duration: float | None) ->
 def _load(args):
     """Scenarios, their files and their YAML texts, or an InputError before anything runs."""
     duration = getattr(args, "duration", None)
-    scenarios = _load_with_duration(args.paths, args.overrides, duration)
-    files = scenario_files(args.paths)  # load_all keeps this order
+    scenarios, files = _load_with_duration(args.paths, args.overrides, duration)
     return scenarios, files, _sources(files, args.overrides, duration)
 
 
@@ -520,8 +524,8 @@ def cmd_bench(args) -> int:
         from aafo_bench.bench import bench_scenarios
 
         # every file is checked before anything runs
-        scenarios = _load_with_duration(args.scenario, args.overrides, args.duration)
-        for f, sc in zip(scenario_files(args.scenario), scenarios, strict=True):
+        scenarios, files = _load_with_duration(args.scenario, args.overrides, args.duration)
+        for f, sc in zip(files, scenarios, strict=True):
             if sc.duration_s < 1.0 / sc.controller.rate_hz:
                 raise InputError(
                     f"{f}: duration_s = {sc.duration_s:g} s is shorter than one controller "
