@@ -480,16 +480,17 @@ def cmd_report(args) -> int:
 
     _check_outputs(args)
     runs = find_runs(args.paths)
-    loaded = [load_run(r)[0] for r in runs]  # every run readable before anything is written
-    for run in runs:
-        path = write_figure(run, args.out)
+    loaded = [load_run(r) for r in runs]  # every run readable before anything is written
+    for run, (metrics, samples) in zip(runs, loaded, strict=True):
+        path = write_figure(run, metrics, samples, args.out)
         if not args.quiet:
             print(path)
-    for path in write_tables(loaded, args.out):
+    results = [metrics for metrics, _ in loaded]
+    for path in write_tables(results, args.out):
         if not args.quiet:
             print(path)
     if not args.quiet:
-        for table, why in table_problems(loaded).items():
+        for table, why in table_problems(results).items():
             print(f"no {table}.md: {why}", file=sys.stderr)
     return 0
 

@@ -133,13 +133,12 @@ def figure(metrics: dict[str, Any], samples: dict[str, np.ndarray]):
     return fig
 
 
-def write_figure(run: Path, out: Path) -> Path:
-    """Draw ``run`` into ``out/<name>.png`` (atomically) and return the path."""
+def write_figure(run: Path, metrics: dict, samples: dict, out: Path) -> Path:
+    """Draw a run (``load_run``'s metrics and samples) into ``out/<name>.png`` atomically."""
     import io
 
     from aafo_bench.execute import write_bytes_atomic
 
-    metrics, samples = load_run(run)
     fig = figure(metrics, samples)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI)
