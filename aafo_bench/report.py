@@ -222,21 +222,22 @@ def table_problems(results: list[dict]) -> dict[str, str]:
 
 
 def _tables(results: list[dict]) -> dict[str, tuple[list[dict], str]]:
-    from aafo_bench.reproduce import TABLES
+    from aafo_bench.reproduce import TABLES, cells
 
     out = {}
-    for table, spec in TABLES.items():
-        cells = [(c, d) for c in spec.get("controllers", ()) for d in spec.get("disturbances", ())]
+    for table in TABLES:
+        grid = cells(table)
+        wanted = set(grid)
         by_cell: dict[tuple[str, str], list[dict]] = {}
         for m in results:
             key = (m.get("controller"), m.get("disturbance"))
-            if key in cells:
+            if key in wanted:
                 by_cell.setdefault(key, []).append(m)
-        missing = [f"{c} / {d}" for c, d in cells if (c, d) not in by_cell]
+        missing = [f"{c} / {d}" for c, d in grid if (c, d) not in by_cell]
         doubled = [f"{c} / {d}" for (c, d), ms in by_cell.items() if len(ms) > 1]
         why = ""
         if missing:
-            why = f"{len(missing)} of {len(cells)} cells missing (e.g. {missing[0]})"
+            why = f"{len(missing)} of {len(grid)} cells missing (e.g. {missing[0]})"
         elif doubled:
             why = f"cells with more than one run: {', '.join(doubled)}"
         out[table] = ([ms[0] for ms in by_cell.values()], why)

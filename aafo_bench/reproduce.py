@@ -32,10 +32,15 @@ TABLES = {
 }
 
 
+def cells(table: str) -> list[tuple[str, str]]:
+    """The table's (controller, disturbance) cells, in the paper's order."""
+    spec = TABLES[table]
+    return [(c, d) for c in spec["controllers"] for d in spec["disturbances"]]
+
+
 def check_grid(table: str, scenarios: list[Scenario]) -> None:
     """Every cell of the paper's table has exactly one scenario, and nothing else is there."""
-    spec = TABLES[table]
-    want = {(c, d) for c in spec["controllers"] for d in spec["disturbances"]}
+    want = set(cells(table))
     have: dict[tuple[str, str], str] = {}
     problems = []
     for sc in scenarios:
@@ -57,22 +62,21 @@ def rows(table: str, results: list[dict]) -> list[dict]:
     spec = TABLES[table]
     by_cell = {(m["controller"], m["disturbance"]): m for m in results}
     out = []
-    for c in spec["controllers"]:
-        for d in spec["disturbances"]:
-            for metric in spec["metrics"]:
-                ours = by_cell[(c, d)][metric]
-                paper = spec["paper"][(metric, c, d)]
-                out.append(
-                    {
-                        "controller": c,
-                        "disturbance": d,
-                        "metric": metric,
-                        "ours": ours,
-                        "paper": paper,
-                        "ratio": ours / paper,
-                        "scenario": by_cell[(c, d)]["scenario"],
-                    }
-                )
+    for c, d in cells(table):
+        for metric in spec["metrics"]:
+            ours = by_cell[(c, d)][metric]
+            paper = spec["paper"][(metric, c, d)]
+            out.append(
+                {
+                    "controller": c,
+                    "disturbance": d,
+                    "metric": metric,
+                    "ours": ours,
+                    "paper": paper,
+                    "ratio": ours / paper,
+                    "scenario": by_cell[(c, d)]["scenario"],
+                }
+            )
     return out
 
 
