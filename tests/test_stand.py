@@ -59,11 +59,18 @@ def test_model_contract():
         assert m.tendon_stiffness[m.tendon(name).id] == STAND.spring_stiffness[i]
 
 
+# Section 4's disturbance levels, written out here rather than read from SPRING_SETS: the
+# light spring (3.0 N/mm) alone, the medium one (13.9 N/mm) alone, both for heavy.
+ATTACHED = {"none": [False, False], "light": [True, False], "medium": [False, True],
+            "heavy": [True, True]}  # fmt: skip
+
+
 @pytest.mark.parametrize("springs", sorted(SPRING_SETS))
 def test_spring_sets_attach_the_right_springs(springs):
     m = _model(springs)
     on = [m.tendon_stiffness[m.tendon(n).id] > 0 for n in SPRING_TENDONS]
-    assert on == [i in SPRING_SETS[springs] for i in range(2)]
+    assert on == ATTACHED[springs]
+    assert sorted(SPRING_SETS) == sorted(ATTACHED)
 
 
 def test_geometry_is_the_torque_maps():
