@@ -124,3 +124,21 @@ def test_reproduce_aan_through_the_cli(tmp_path: Path):
             r["device_work_share_aan"] / r["device_work_share_full"]
         )
     assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_share_per_stride_is_in_the_recording(tmp_path: Path):
+    from tests.test_recording import read_series
+
+    res = subprocess.run(
+        [sys.executable, "-m", "aafo_bench", "run", str(AAN), "--set", "duration_s=3.3",
+         "--out", str(tmp_path / "o")],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    folder = tmp_path / "o" / "aan_ankle_pd_eso_slacking_aan"
+    series, _ = read_series(folder / "recording.rrd")
+    m = json.loads((folder / "metrics.json").read_text())
+    t, share = series["/assist/share"]
+    stride = np.floor(t / 1.1 + 1e-9).astype(int)
+    np.testing.assert_array_equal(share, np.asarray(m["assist"]["share_per_stride"])[stride])
+    assert "/torque/wearer" in series and "/torque/device" in series
