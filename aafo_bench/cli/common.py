@@ -7,7 +7,6 @@ import argparse
 import math
 import shlex
 import sys
-import time
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -235,11 +234,11 @@ def run_all(
     Args:
         banner: printed (unless --quiet) once the output folder is locked.
     """
-    from aafo_bench.loop.execute import run_many, summary_line
+    from aafo_bench.loop.execute import Eta, run_many, summary_line
     from aafo_bench.outputs.run_folder import OutputLock
 
-    t0 = time.perf_counter()
     n = len(scenarios)
+    eta = Eta(scenarios, args.jobs)
     results: list[dict] = [{}] * n
     lock = OutputLock(out_dir, shlex.join(sys.argv)) if out_dir is not None else nullcontext()
     if banner and not args.quiet:  # first: a closed stdout ends the command before it writes
@@ -252,7 +251,8 @@ def run_all(
         for k, (i, metrics) in enumerate(runs, start=1):
             results[i] = metrics
             if not args.quiet:
-                print(summary_line(k, n, metrics, t0), file=stream, flush=True)
+                line = summary_line(k, n, metrics, eta.finished(i, metrics))
+                print(line, file=stream, flush=True)
     for metrics in results:
         if metrics.get("status", "ok") != "ok":
             sys.stderr.write(f"aafo-bench: run failed: {metrics['message']}\n")

@@ -53,6 +53,41 @@ def add_parsers(sub) -> None:
         "--markdown", type=Path, default=None, metavar="FILE", help="write the table as markdown"
     )
     p_rep.add_argument(
+        "--markdown-into",
+        type=Path,
+        nargs="+",
+        default=None,
+        metavar="FILE",
+        help="rewrite the table's generated regions in each markdown FILE (between "
+        "<!-- reproduce TABLE[ SECTION] --> and <!-- /reproduce TABLE[ SECTION] -->), "
+        "nothing else; e.g. README.md docs/table1.md",
+    )
+    p_rep.add_argument(
+        "--check-markdown",
+        type=Path,
+        nargs="+",
+        default=None,
+        metavar="FILE",
+        help="compare the table's generated regions in each FILE with this run, number by "
+        "number, and exit 1 when one is off by more than --tolerance",
+    )
+    p_rep.add_argument(
+        "--tolerance",
+        type=float,
+        default=0.01,
+        metavar="REL",
+        help="relative tolerance of --check-markdown per number (default 0.01, widened for "
+        "a replicated cell to 3 standard errors of its replicates' mean)",
+    )
+    p_rep.add_argument(
+        "--from-runs",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="run nothing: read each scenario's DIR/<name>/metrics.json, as --out of run, "
+        "check or reproduce wrote it (refused if its scenario.json is not the scenario now)",
+    )
+    p_rep.add_argument(
         "--scenarios",
         type=Path,
         default=None,
@@ -118,24 +153,66 @@ def cmd_run(args, recorder=None) -> int:
     return 1 if any_failed(results) else 0
 
 
+def _docs_options(args) -> tuple[dict, dict]:
+    """The files of --markdown-into and --check-markdown, read and checked before anything
+    runs: the docs hold the shipped scenarios' results, so no --set, --plugin or
+    --scenarios with them."""
+    import math
+
+    from aafo_bench.cli.common import output_problems
+    from aafo_bench.outputs.doc_tables import read_docs
+    from aafo_bench.scenario.loader import InputError
+
+    if args.from_runs is not None and args.out is not None:
+        raise InputError("--from-runs reads runs and --out writes them: give one of the two")
+    if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
+        raise InputError(f"--tolerance: must be a number >= 0 (got {args.tolerance!r})")
+    docs = args.markdown_into or args.check_markdown
+    if docs and (args.overrides or args.plugins or args.scenarios is not None):
+        raise InputError(
+            "--markdown-into and --check-markdown hold the shipped scenarios' results: "
+            "not with --set, --plugin or --scenarios"
+        )
+    into = read_docs(args.table, args.markdown_into, "--markdown-into")
+    check = read_docs(args.table, args.check_markdown, "--check-markdown")
+    problems = output_problems([(f"--markdown-into {p}", p, "file") for p in into])
+    if problems:
+        raise InputError("\n".join(problems))
+    return into, check
+
+
 def cmd_reproduce(args, recorder=None) -> int:
+    from aafo_bench.outputs import doc_tables
     from aafo_bench.outputs.files import write_json_atomic, write_text_atomic
-    from aafo_bench.outputs.report import format_markdown
-    from aafo_bench.outputs.reproduce import check_grid, format_table, rows, timing_rows
+    from aafo_bench.outputs.reproduce import (
+        check_grid,
+        format_table,
+        rows,
+        timing_markdown,
+        timing_rows,
+    )
     from aafo_bench.resources import scenarios_dir
 
     folder = args.scenarios or scenarios_dir() / args.table
     args.paths = [folder]
     scenarios, _, sources = load(args)
     check_grid(args.table, scenarios)
+    into, check = _docs_options(args)
     check_outputs(args, scenarios)
     t0 = time.perf_counter()
-    results = run_all(args, scenarios, sources, args.out, sys.stderr, recorder)
+    if args.from_runs is not None:
+        results = doc_tables.runs_from(args.from_runs, scenarios)
+    else:
+        results = run_all(args, scenarios, sources, args.out, sys.stderr, recorder)
     table_rows = rows(args.table, results)
     t_rows = timing_rows(results)
+    mpc = {
+        getattr(sc.controller, "backend", "?") for sc in scenarios if sc.controller.kind == "mpc"
+    }
     if not args.quiet:
-        print(format_table(args.table, table_rows, t_rows))
-        print(f"\n{len(scenarios)} scenarios in {time.perf_counter() - t0:.1f} s")
+        print(format_table(args.table, table_rows, t_rows, mpc))
+        done = "read from " + str(args.from_runs) if args.from_runs is not None else "run"
+        print(f"\n{len(scenarios)} scenarios {done} in {time.perf_counter() - t0:.1f} s")
     if args.json is not None:
         write_json_atomic(
             args.json,
@@ -147,8 +224,26 @@ def cmd_reproduce(args, recorder=None) -> int:
             },
         )
     if args.markdown is not None:
-        write_text_atomic(args.markdown, format_markdown(table_rows, t_rows, args.table))
-    return 1 if any_failed(results) else 0
+        timing = timing_markdown(t_rows, mpc) if t_rows else ""
+        write_text_atomic(args.markdown, doc_tables.full_markdown(args.table, results, timing))
+    failed = any_failed(results)
+    fresh = doc_tables.regions(args.table, results, args.tolerance)
+    if into and failed:
+        sys.stderr.write("aafo-bench: --markdown-into: a run failed; the files are unchanged\n")
+    elif into:
+        for path, text in doc_tables.rewritten(into, fresh).items():
+            write_text_atomic(path, text)
+        if not args.quiet:
+            print(f"regenerated {args.table}'s regions in " + ", ".join(map(str, into)))
+    problems = doc_tables.differences(check, fresh, args.tolerance) if check else []
+    for line in problems:
+        print(f"differs: {line}")
+    if check and not problems and not args.quiet:
+        print(
+            f"{args.table}'s regions in {', '.join(map(str, check))} agree within "
+            f"{args.tolerance:g} relative per number"
+        )
+    return 1 if failed or problems else 0
 
 
 def cmd_check(args, recorder=None) -> int:

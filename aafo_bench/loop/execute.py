@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import sys
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -247,10 +246,41 @@ def _num(value, fmt: str) -> str:
     return "-" if value is None else format(value, fmt)
 
 
-def summary_line(k: int, n: int, metrics: dict, t0: float) -> str:
-    """One line per finished scenario, with elapsed time and an estimate of what is left."""
-    elapsed = time.perf_counter() - t0
-    eta = elapsed / k * (n - k)
+class Eta:
+    """The time left of a set of runs, from their relative cost (``_cost``).
+
+    Each finished run measures how fast one process gets through cost (its cost over its
+    ``wall_time_s``; a replicated run's is the replicates' mean); the runs not yet finished
+    are then shared among the worker processes that ``run_pass`` uses. Runs in flight count
+    as not started, so the estimate errs high by at most one run per worker, not by the
+    number of workers (as elapsed time over finished runs did). The further replicates run
+    before any scenario finishes, so what is left is one run per scenario.
+    """
+
+    def __init__(self, scenarios: list[Scenario], jobs: int | None = None):
+        self.cost = [_cost(sc) for sc in scenarios]
+        self.left = set(range(len(scenarios)))
+        self.jobs = max(1, min(jobs or os.cpu_count() or 1, len(scenarios) or 1))
+        self.done_cost = 0.0
+        self.done_wall_s = 0.0
+
+    def finished(self, i: int, metrics: dict) -> float | None:
+        """Scenario ``i`` finished with ``metrics``: the seconds left (None when none is
+        left, or no finished run has told the speed yet)."""
+        self.left.discard(i)
+        wall = metrics.get("wall_time_s")
+        if metrics.get("status", "ok") == "ok" and isinstance(wall, int | float) and wall > 0:
+            self.done_cost += self.cost[i]
+            self.done_wall_s += float(wall)
+        if not self.left or self.done_cost <= 0.0:
+            return None
+        per_process = self.done_cost / self.done_wall_s  # cost per second of one process
+        workers = min(self.jobs, len(self.left))
+        return sum(self.cost[j] for j in self.left) / (per_process * workers)
+
+
+def summary_line(k: int, n: int, metrics: dict, eta_s: float | None = None) -> str:
+    """One line per finished scenario, with an estimate of the time left (``Eta``)."""
     m = metrics
     head = f"[{k:>{len(str(n))}}/{n}] {m['scenario']:<34} {m['controller']:<13} "
     if m.get("status", "ok") != "ok":
@@ -265,5 +295,5 @@ def summary_line(k: int, n: int, metrics: dict, t0: float) -> str:
             else ""
         )
         + f"{m['wall_time_s']:5.1f} s"
-        + (f"  (eta {eta:4.0f} s)" if k < n else "")
+        + (f"  (eta {eta_s:4.0f} s)" if k < n and eta_s is not None else "")
     )

@@ -129,13 +129,17 @@ def _stat(fn, values: np.ndarray) -> float | None:
 def compute_metrics(result: RunResult) -> dict[str, Any]:
     """The metrics.json content of a run (strict JSON: null for what has no finite value).
 
-    A failed run (``status`` "diverged" or "error") is scored on what it recorded before
-    the failure, which ``failed_at_s`` and ``message`` describe.
+    The tracking scores (``rmse_rad``, ``max_abs_error_rad``, the torques) cover the scoring
+    window ``rmse_window_s`` = [``metrics.settle_s``, ``duration_s``];
+    ``max_abs_error_whole_run_rad`` is the largest error over every sample, the start
+    included. A failed run (``status`` "diverged" or "error") is scored on what it recorded
+    before the failure, which ``failed_at_s`` and ``message`` describe.
     """
     sc = result.scenario
     s = result.samples
     window = scoring_window(s["t"], sc.metrics.settle_s)
-    err = s["ref"][window] - s["angle"][window]
+    whole = s["ref"] - s["angle"]
+    err = whole[window]
     tau = s["tau_a"][window]
     out: dict[str, Any] = {
         "scenario": sc.name,
@@ -148,7 +152,8 @@ def compute_metrics(result: RunResult) -> dict[str, Any]:
         "plant_variant": sc.plant.variant,
         "seed": sc.seed,
         "rmse_rad": _stat(lambda e: np.sqrt(np.mean(e * e)), err),
-        "max_abs_error_rad": _stat(lambda e: np.max(np.abs(e)), err),
+        "max_abs_error_rad": _stat(lambda e: np.max(np.abs(e)), err),  # the window's
+        "max_abs_error_whole_run_rad": _stat(lambda e: np.max(np.abs(e)), whole),
         "rmse_window_s": [float(sc.metrics.settle_s), float(sc.duration_s)],
         "mean_abs_torque_nm": _stat(lambda x: np.mean(np.abs(x)), tau),
         "peak_torque_nm": _stat(lambda x: np.max(np.abs(x)), tau),

@@ -19,7 +19,6 @@ from aafo_bench.scenario.loader import InputError
 from aafo_bench.text import safe
 
 FIGSIZE_IN = (8.0, 10.0)
-UNITS = {"_rad": (1e3, "1e-3 rad"), "_a": (1.0, "A"), "_nm": (1.0, "N m")}  # suffix: scale, unit
 DPI = 100
 
 
@@ -136,9 +135,11 @@ def figure(metrics: dict[str, Any], samples: dict[str, np.ndarray]):
         a.grid(True, lw=0.3)
         a.set_xlim(t[0], t[-1])
     what = "springs" if metrics.get("plant") == "stand" else "disturbance"
+    label = metrics.get("disturbance", "?")
+    load = {"none": f"no {what}", "file": f"{what} from a file"}.get(label, f"{label} {what}")
     fig.suptitle(
-        f"{metrics.get('scenario', '?')}: {metrics.get('controller', '?')}, "
-        f"{metrics.get('disturbance', '?')} {what} - RMSE {rmse * 1e3:.3g}e-3 rad"
+        f"{metrics.get('scenario', '?')}: {metrics.get('controller', '?')}, {load}"
+        f" - RMSE {rmse * 1e3:.3g}e-3 rad"
     )
     return fig
 
@@ -177,7 +178,10 @@ def _cell_text(v: float) -> str:
 
 
 def format_markdown(
-    table_rows: list[dict], t_rows: list[dict] | None = None, table: str = "table1"
+    table_rows: list[dict],
+    t_rows: list[dict] | None = None,
+    table: str = "table1",
+    mpc_backends: set[str] | None = None,
 ) -> str:
     """A paper table's comparison as markdown: rows controllers, columns disturbances.
 
@@ -186,45 +190,15 @@ def format_markdown(
             ours, paper, ratio).
         t_rows: optional per-call timing rows as ``reproduce.timing_rows`` makes them.
         table: the table's name, for the heading.
+        mpc_backends: the MPC's ``controller.backend`` in the runs, for the timing's label.
     """
-    lines = [f"# {table}: ours / paper (ratio)", ""]
-    for metric in dict.fromkeys(r["metric"] for r in table_rows):
-        rows = [r for r in table_rows if r["metric"] == metric]
-        controllers = list(dict.fromkeys(r["controller"] for r in rows))
-        disturbances = list(dict.fromkeys(r["disturbance"] for r in rows))
-        cell = {(r["controller"], r["disturbance"]): r for r in rows}
-        scale, unit = next((u for suffix, u in UNITS.items() if metric.endswith(suffix)), (1.0, ""))
-        lines.append(f"`{metric}`" + (f" in {unit}" if unit else "") + ", ours / paper (ratio)")
-        lines.append("")
-        lines.append("| controller | " + " | ".join(disturbances) + " |")
-        lines.append("|---" * (len(disturbances) + 1) + "|")
-        for c in controllers:
-            texts = []
-            for d in disturbances:
-                r = cell.get((c, d))
-                if r is None:
-                    texts.append("-")
-                elif r["ours"] is None:  # the run failed
-                    texts.append(f"failed / {_cell_text(r['paper'] * scale)}")
-                else:
-                    texts.append(
-                        f"{_cell_text(r['ours'] * scale)} / {_cell_text(r['paper'] * scale)} "
-                        f"({r['ratio']:.2f})"
-                    )
-            lines.append(f"| {c} | " + " | ".join(texts) + " |")
-        lines.append("")
+    from aafo_bench.outputs.doc_regions import render
+    from aafo_bench.outputs.doc_tables import grid
+    from aafo_bench.outputs.reproduce import timing_markdown
+
+    lines = [f"# {table}: ours / paper (ratio)", "", render(grid(table_rows)), ""]
     if t_rows:
-        lines.append("Per-call computation time [us], ours (this machine, Python) / paper (C++)")
-        lines.append("")
-        lines.append("| part | mean | std | max |")
-        lines.append("|---|---|---|---|")
-        for r in t_rows:
-            lines.append(
-                f"| {r['part']} | {r['ours_mean']:.2f} / {r['paper_mean']:.2f} "
-                f"| {r['ours_std']:.2f} / {r['paper_std']:.2f} "
-                f"| {r['ours_max']:.1f} / {r['paper_max']:.1f} |"
-            )
-        lines.append("")
+        lines += [timing_markdown(t_rows, mpc_backends), ""]
     return "\n".join(lines)
 
 

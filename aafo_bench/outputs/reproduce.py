@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 
 from aafo_bench.paper import (
     CONTROLLERS_TABLE1,
@@ -29,6 +30,12 @@ TABLES = {
         "disturbances": DISTURBANCES_TABLE2,
         "metrics": ("rmse_rad", "mean_abs_current_a"),
     },
+}
+
+# How each table metric is printed: short name, scale from SI, unit.
+METRIC_UNITS = {
+    "rmse_rad": ("rmse", 1e3, "1e-3 rad"),
+    "mean_abs_current_a": ("current", 1e3, "mA"),
 }
 
 
@@ -101,28 +108,77 @@ def timing_rows(results: list[dict]) -> list[dict]:
     ]
 
 
-def format_table(table: str, table_rows: list[dict], t_rows: list[dict]) -> str:
-    """The comparison as fixed-width text."""
-    lines = [
-        f"{table}: ours beside the paper's (1e-3 rad for rmse_rad, mA for currents)",
-        f"{'controller':<14} {'disturbance':<11} {'metric':<10} {'ours':>9} {'paper':>9} "
-        f"{'ratio':>7}",
-    ]
-    for r in table_rows:
-        scale = 1e3  # 1e-3 rad for rmse_rad, mA for mean_abs_current_a
+def metric_unit(metric: str) -> tuple[str, float, str]:
+    """How a table's metric is printed: its short name, the scale from SI and the unit."""
+    return METRIC_UNITS.get(metric, (metric, 1.0, ""))
+
+
+def timing_label(mpc_backends: set[str] | None = None) -> str:
+    """What the per-call times are: where they were taken and what was timed."""
+    backends = frozenset(mpc_backends or ())
+    mpc = {
+        frozenset(): "",
+        frozenset({"numba"}): ", the MPC compiled with numba",
+        frozenset({"python"}): ", the MPC in Python",
+    }.get(backends, ", the MPC compiled or in Python as each scenario says")
+    return (
+        "Per-call computation time [us], ours / paper (C++, Core2 Quad 2.5 GHz). Ours: this "
+        "machine, under whatever else ran on it; each call timed from the Python loop"
+        f"{mpc} (the observer's updates inside the compiled loop are not timed)."
+    )
+
+
+def timing_markdown(t_rows: list[dict], mpc_backends: set[str] | None = None) -> str:
+    """The per-call times as markdown, ours / paper, under ``timing_label``."""
+    lines = [timing_label(mpc_backends), "", "| part | mean | std | max |", "|---|---|---|---|"]
+    for r in t_rows:
         lines.append(
-            f"{r['controller']:<14} {r['disturbance']:<11} {r['metric']:<10} "
-            + (f"{r['ours'] * scale:9.3f}" if r["ours"] is not None else f"{'failed':>9}")
-            + f" {r['paper'] * scale:9.3f} "
-            + (f"{r['ratio']:7.2f}" if r["ratio"] is not None else f"{'-':>7}")
+            f"| {r['part']} | {r['ours_mean']:.2f} / {r['paper_mean']:.2f} "
+            f"| {r['ours_std']:.2f} / {r['paper_std']:.2f} "
+            f"| {r['ours_max']:.1f} / {r['paper_max']:.1f} |"
         )
+    return "\n".join(lines)
+
+
+def _aligned(table: list[list[str]], right: set[int]) -> list[str]:
+    """Rows of cells padded to their column's widest (right-aligned where asked)."""
+    widths = [max(len(r[k]) for r in table) for k in range(len(table[0]))]
+    return [
+        " ".join(
+            c.rjust(w) if k in right else c.ljust(w)
+            for k, (c, w) in enumerate(zip(r, widths, strict=True))
+        ).rstrip()
+        for r in table
+    ]
+
+
+def format_table(
+    table: str, table_rows: list[dict], t_rows: list[dict], mpc_backends: set[str] | None = None
+) -> str:
+    """The comparison as fixed-width text, each metric named with its unit."""
+    cells = [["controller", "disturbance", "metric", "ours", "paper", "ratio"]]
+    for r in table_rows:
+        name, scale, unit = metric_unit(r["metric"])
+        cells.append(
+            [
+                r["controller"],
+                r["disturbance"],
+                f"{name} [{unit}]" if unit else name,
+                "failed" if r["ours"] is None else f"{r['ours'] * scale:.3f}",
+                f"{r['paper'] * scale:.3f}",
+                "-" if r["ratio"] is None else f"{r['ratio']:.2f}",
+            ]
+        )
+    lines = [
+        f"{table}: ours beside the paper's (ratio = ours / paper)",
+        *_aligned(cells, {3, 4, 5}),
+    ]
     if t_rows:
-        lines.append("")
-        lines.append("per-call computation time [us]: ours (this machine, Python) / paper (C++)")
+        lines += ["", *textwrap.wrap(timing_label(mpc_backends), 100)]
+        t = [["part", "mean", "", "paper", "std", "", "paper", "max", "", "paper"]]
         for r in t_rows:
-            lines.append(
-                f"{r['part']:<4} mean {r['ours_mean']:8.2f} / {r['paper_mean']:7.2f}   "
-                f"std {r['ours_std']:8.2f} / {r['paper_std']:6.2f}   "
-                f"max {r['ours_max']:8.1f} / {r['paper_max']:6.1f}"
-            )
+            t.append([r["part"]])
+            for k, digits in (("mean", 2), ("std", 2), ("max", 1)):
+                t[-1] += [f"{r[f'ours_{k}']:.{digits}f}", "/", f"{r[f'paper_{k}']:.{digits}f}"]
+        lines += _aligned(t, {1, 3, 4, 6, 7, 9})
     return "\n".join(lines)
