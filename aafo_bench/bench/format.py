@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 # Issue 5's targets on a 2-core machine.
 MPC_TARGET_MEAN_US = 20.0
 MPC_TARGET_MAX_US = 100.0
@@ -175,4 +177,96 @@ def compare_bench(before: dict, after: dict) -> str:
         ratio = f"{b / a:13.2f}" if a and b is not None else f"{'-':>13}"
         cells = [f"{v:10.4g}" if v is not None else f"{'-':>10}" for v in (a, b)]
         lines.append(f"{label:40} {cells[0]} {cells[1]} {ratio}")
+    return "\n".join(lines)
+
+
+def _g(v: float | None) -> str:
+    """Three significant figures, as the README's Speed tables print them."""
+    if v is None:
+        return ""
+    return f"{v:.0f}" if abs(v) >= 100 else f"{v:.3g}"
+
+
+def format_markdown(b: dict) -> str:
+    """The benchmark as the README's Speed section lays it out (``bench --markdown FILE``),
+    headed by the machine it ran on, for pasting."""
+    p, m, mp = b["paper_us"], b["mpc_solve_us"], b["mpc_solve_us_python_reference"]
+    eso, pd, ps = b["eso_update_us"], b["pd_update_us"], m["per_stage"]
+
+    def paper(part: str) -> str:
+        return " / ".join(f"{p[part][k]:g}" for k in ("mean", "std", "max"))
+
+    def row(label: str, s: dict | None, paper_text: str = "", target: str = "") -> str:
+        s = s or {}
+        cells = [_g(s.get(k)) for k in ("mean", "std", "max")]
+        return f"| {label} | " + " | ".join([*cells, paper_text, target]) + " |"
+
+    lines = [
+        f"`aafo-bench bench{' --quick' * bool(b.get('quick'))}`, {machine_line(b)}. Per call, "
+        "in us, with the GC paused. The MPC solves the stages of a Table 1 run, each "
+        f"{m['repeats']} times.",
+        "",
+        "| | mean | std | max | paper C++ (mean / std / max) | target |",
+        "|---|---|---|---|---|---|",
+        row(
+            "MPC solve, compiled kernel, every call",
+            m,
+            paper("mpc"),
+            f"<= {MPC_TARGET_MEAN_US:g} mean, <= {MPC_TARGET_MAX_US:g} max",
+        ),
+        row(f"MPC solve, per stage the fastest of {m['repeats']}", ps),
+        row("MPC solve, Python reference", mp),
+        row("ESO update, Python observer", eso, paper("eso"), f"<= {ESO_TARGET_US:g}"),
+        row("ESO update, inside the compiled loop", {"mean": b["eso_update_us_compiled"]["mean"]}),
+        row("PD update", pd, paper("pd")),
+        "",
+        "Co-simulation wall time over bare `mj_step` of the same model, for the same simulated "
+        f"time, from the same initial state (target {OVERHEAD_TARGET:g}x):",
+        "",
+    ]
+    names = {
+        "table1": "Table 1 MPC+ESO gait",
+        "table1_no_eso": "Table 1 MPC alone",
+        "table2": "Table 2 MPC+ESO heavy",
+    }
+    items = list(b["cosim_overhead"].items())
+    for k, (key, v) in enumerate(items):
+        end = "." if k == len(items) - 1 else ";"
+        lines.append(
+            f"* {names.get(key, key)}: {v['ratio']:.2f}x ({v['cosim_s']:.3f} s / "
+            f"{v['bare_mujoco_s']:.3f} s){end}"
+        )
+    pc = b.get("plugin_call_overhead")
+    if pc is not None:
+        lines += [
+            "",
+            f"The bench's own work per plug-in call: {pc['overhead_us_per_call']:.2g} us "
+            f"beyond the plug-in's own {pc['plugin_own_us_per_call']:.2g} us "
+            f"({pc['rate_hz']:g} Hz; target {pc['target_us']:g} us).",
+        ]
+    if b.get("tables_regen_s") is not None:
+        lines += [
+            "",
+            f"Both tables regenerate in {b['tables_regen_s']:.1f} s on "
+            f"{b['machine']['cores']} cores (target {REGEN_TARGET_S:g} s).",
+        ]
+    g = b["optimality_gap"]
+    h = g["histogram"]
+    edges = ["inf" if e is None else f"{e:g}" for e in h["bins"]]
+    pairs = itertools.pairwise(edges)
+    labels = [f"{lo}-{hi}" if hi != "inf" else f"> {lo}" for lo, hi in pairs]
+    lines += [
+        "",
+        f"The paper solver's cost over the optimum, over {g['stages']} Table 1 stages:",
+        "",
+        "| median | mean | p90 | max | within 1 % of the optimum |",
+        "|---|---|---|---|---|",
+        f"| {g['median']:.2f} | {g['mean']:.2f} | {g['p90']:.2f} | {g['max']:.2f} | "
+        f"{100 * g['share_within_1pct']:.1f} % |",
+        "",
+        "| gap | " + " | ".join(labels) + " |",
+        "|---" * (len(labels) + 1) + "|",
+        "| stages | " + " | ".join(str(c) for c in h["counts"]) + " |",
+        "",
+    ]
     return "\n".join(lines)

@@ -38,6 +38,14 @@ def add_parsers(sub) -> None:
         "--json", type=Path, default=None, metavar="FILE", help="write the measurements to FILE"
     )
     p_bench.add_argument(
+        "--markdown",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write the results as markdown, laid out as the README's Speed section "
+        "(not with --scenario)",
+    )
+    p_bench.add_argument(
         "--quick", action="store_true", help="fewer samples, no table regeneration (a smoke run)"
     )
     p_bench.add_argument(
@@ -94,8 +102,10 @@ def cmd_bench(args) -> int:
         raise InputError(
             "--set, --duration and --plugin need --scenario (the paper's set is fixed)"
         )
-    if args.scenario is not None and (args.plot is not None or args.compare is not None):
-        raise InputError("--plot and --compare are for the paper's set, not --scenario")
+    if args.scenario is not None and (
+        args.plot is not None or args.compare is not None or args.markdown is not None
+    ):
+        raise InputError("--plot, --compare and --markdown are for the paper's set, not --scenario")
     before = _read_bench_json(args.compare) if args.compare is not None else None
     if args.scenario is not None:
         from aafo_bench.bench.measure import bench_scenarios
@@ -118,6 +128,11 @@ def cmd_bench(args) -> int:
             from aafo_bench.bench.plot import write_bench_figure
 
             write_bench_figure(args.plot, result)
+        if args.markdown is not None:
+            from aafo_bench.bench.format import format_markdown
+            from aafo_bench.outputs.files import write_text_atomic
+
+            write_text_atomic(args.markdown, format_markdown(result))
         if before is not None:
             from aafo_bench.bench.format import compare_bench
 
