@@ -40,3 +40,49 @@ def test_a_quick_run_is_flagged_and_missing_figures_are_dashes():
     assert _row(text, "MPC solve mean [us] ") == ["18", "18", "1.00"]
     assert _row(text, "MPC solve mean [us], per stage fastest") == ["-", "17.5", "-"]
     assert text.startswith("note: one of the two is a --quick run")
+
+
+def test_markdown_lays_the_results_out_as_the_readmes_speed_section():
+    """The paper's C++ figures come from ``aafo_bench.paper``; the rest is the JSON's."""
+    from aafo_bench.bench.format import format_markdown
+    from aafo_bench.paper import TIMING_US
+
+    stats = {"mean": 17.94, "std": 1.852, "max": 35.71}
+    b = {
+        "machine": {"cpu": "x86_64", "cores": 2, "python": "3.11.7"},
+        "timed_on_core": 0,
+        "paper_us": TIMING_US,
+        "mpc_solve_us": {
+            **stats,
+            "repeats": 3,
+            "per_stage": {"mean": 17.5, "std": 0.12, "max": 18.6},
+        },
+        "mpc_solve_us_python_reference": {"mean": 475.2, "std": 15.0, "max": 584.4},
+        "eso_update_us": {"mean": 2.05, "std": 0.71, "max": 21.0},
+        "eso_update_us_compiled": {"mean": 0.138},
+        "pd_update_us": {"mean": 0.35, "std": 0.26, "max": 13.8},
+        "cosim_overhead": {"table1": {"ratio": 1.131, "cosim_s": 0.396, "bare_mujoco_s": 0.350}},
+        "tables_regen_s": None,
+        "optimality_gap": {
+            "stages": 441,
+            "median": 1.31,
+            "mean": 1.96,
+            "p90": 3.9,
+            "max": 9.62,
+            "share_within_1pct": 2 / 441,
+            "histogram": {"bins": [1.0, 1.01, 10.0, None], "counts": [2, 439, 0]},
+        },
+    }
+    text = format_markdown(b)
+    assert text.startswith("`aafo-bench bench`, machine: x86_64, 2 cores, Python 3.11.7")
+    lines = text.splitlines()
+    assert (
+        "| MPC solve, compiled kernel, every call | 17.9 | 1.85 | 35.7 | 99.29 / 70.66 / 396.9 "
+        "| <= 20 mean, <= 100 max |"
+    ) in lines
+    assert "| MPC solve, Python reference | 475 | 15 | 584 |  |  |" in lines
+    assert "| ESO update, Python observer | 2.05 | 0.71 | 21 | 42.8 / 3.7 / 89.5 | <= 5 |" in lines
+    assert "* Table 1 MPC+ESO gait: 1.13x (0.396 s / 0.350 s)." in lines
+    assert "| 1.31 | 1.96 | 3.90 | 9.62 | 0.5 % |" in lines
+    assert "| gap | 1-1.01 | 1.01-10 | > 10 |" in lines and "| stages | 2 | 439 | 0 |" in lines
+    assert "regenerate" not in text  # not measured

@@ -51,3 +51,21 @@ def test_the_compiled_mpc_loads_its_kernels_when_it_is_built(monkeypatch):
     mpc = paper_mpc(backend="numba")
     assert len(calls) == 1  # one solve while being built
     assert mpc.last is None  # and it leaves no result behind
+
+
+def test_the_largest_error_over_the_window_and_over_the_whole_run():
+    """By hand: errors ref - angle = 0.1, 0, -0.02, 0.01 at t = 0, 0.5, 1, 1.5 s; the
+    window [1, 1.5] s holds the last two."""
+    from aafo_bench.results import RunResult
+
+    sc = Scenario(name="w", duration_s=1.5, controller={"kind": "pd"}, metrics={"settle_s": 1.0})
+    samples = {
+        "t": np.array([0.0, 0.5, 1.0, 1.5]),
+        "ref": np.array([0.1, 0.0, 0.0, 0.0]),
+        "angle": np.array([0.0, 0.0, 0.02, -0.01]),
+        "tau_a": np.zeros(4),
+    }
+    m = compute_metrics(RunResult(scenario=sc, samples=samples, timing_ns={}, wall_time_s=1.0))
+    assert m["max_abs_error_rad"] == pytest.approx(0.02)
+    assert m["max_abs_error_whole_run_rad"] == pytest.approx(0.1)
+    assert m["rmse_rad"] == pytest.approx(((0.02**2 + 0.01**2) / 2) ** 0.5)

@@ -155,3 +155,27 @@ def test_reproduce_markdown(tmp_path, capsys):
         assert np.isclose(
             paper, TABLE1_RMSE_RAD[(r["controller"], r["disturbance"])] * 1e3, rtol=5e-3
         )
+
+
+@pytest.mark.parametrize(
+    ("plant", "disturbance", "controller", "says"),
+    [
+        ("ankle", "none", "PD", "PD, no disturbance"),
+        ("ankle", "gait", "PD+ESO", "PD+ESO, gait disturbance"),
+        ("stand", "heavy", "MPC+ESO", "MPC+ESO, heavy springs"),
+        ("stand", "none", "PD+ESO", "PD+ESO, no springs"),
+    ],
+)
+def test_the_figure_title_reads_naturally(plant, disturbance, controller, says):
+    from aafo_bench.outputs.report import figure
+
+    t = np.linspace(0.0, 1.0, 11)
+    samples = {"t": t, "ref": t, "angle": t, "u_d": 0 * t, "tau_a": 0 * t, "u": 0 * t}
+    metrics = {
+        "scenario": "s",
+        "controller": controller,
+        "disturbance": disturbance,
+        "plant": plant,
+        "rmse_rad": 1e-3,
+    }
+    assert figure(metrics, samples).get_suptitle() == f"s: {says} - RMSE 1e-3 rad"

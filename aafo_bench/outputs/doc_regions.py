@@ -101,12 +101,14 @@ def _half_unit(token: str) -> float:
     return 0.5 * 10.0 ** (int(exp or 0) - decimals)
 
 
-def _column(line: str, at: int) -> str:
+def _where(line: str, at: int, header: list[str]) -> str:
     """Where a position of a line is, for a person: the row's first cell and the column."""
     if not line.startswith("|"):
         return "text"
-    cells = line.strip("|").split("|")
-    return f"row {cells[0].strip()!r}, column {line.count('|', 0, at)}"
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    k = line.count("|", 0, at) - 1
+    column = header[k] if 0 <= k < len(header) else f"column {k}"
+    return f"row {cells[0]!r}, {column!r}"
 
 
 def compare(documented: str, lines: list[Line], tol: float, where: str = "") -> list[str]:
@@ -115,8 +117,10 @@ def compare(documented: str, lines: list[Line], tol: float, where: str = "") -> 
     fresh = render(lines).splitlines()
     if len(doc) != len(fresh):
         return [f"{where}: {len(doc)} lines documented, {len(fresh)} fresh; regenerate it"]
-    problems = []
+    problems, header = [], []
     for k, (got, parts, new) in enumerate(zip(doc, lines, fresh, strict=True), start=1):
+        if got.startswith("|---") and k > 1:  # the line above is the table's header
+            header = [c.strip() for c in doc[k - 2].strip("|").split("|")]
         pattern = "".join(re.escape(p) if isinstance(p, str) else NUMBER for p in parts)
         m = re.fullmatch(pattern, got)
         if m is None:
@@ -130,7 +134,7 @@ def compare(documented: str, lines: list[Line], tol: float, where: str = "") -> 
             allowed = rel * abs(v) + num.slack + _half_unit(token)
             if not math.isfinite(v) or abs(d - v) > allowed:
                 problems.append(
-                    f"{where}, line {k}, {_column(got, m.start(g))}: documented {token}, "
+                    f"{where}, line {k}, {_where(got, m.start(g), header)}: documented {token}, "
                     f"fresh {num.text()} ({v:.6g}), allowed +-{allowed:.3g}"
                 )
     return problems
