@@ -95,15 +95,11 @@ def within_line(table_rows: list[dict], cells: Cells) -> Line:
         for r in table_rows
         if r["ratio"] is not None
     ]
+    if not ratios:  # every run failed
+        return (*parts, ").")
     lo, hi = min(ratios), max(ratios)
-    return (
-        *parts,
-        "); ours / paper from ",
-        Num(lo[0], ".2f", lo[1]),
-        " to ",
-        Num(hi[0], ".2f", hi[1]),
-        ".",
-    )
+    return (*parts, "); ours / paper from ", Num(lo[0], ".2f", lo[1]), " to ",
+            Num(hi[0], ".2f", hi[1]), ".")  # fmt: skip
 
 
 def claims_table(found: list[claims.Claim], summary: list) -> list[Line]:
@@ -116,14 +112,13 @@ def claims_table(found: list[claims.Claim], summary: list) -> list[Line]:
 
 def table1_claims(cells: Cells) -> list[Line]:
     found = claims.table1(cells)
-    paper = claims.Claim("", paper=True)
-    for c in found:
-        if c.paper:
-            paper.held, paper.total, paper.near = (
-                paper.held + c.held,
-                paper.total + c.total,
-                paper.near + c.near,
-            )
+    ours = [c for c in found if c.paper]
+    paper = claims.Claim(
+        "the paper's comparisons",
+        held=sum(c.held for c in ours),
+        total=sum(c.total for c in ours),
+        near=sum(c.near for c in ours),
+    )
     ext = claims.mpc_eso_extremes(cells)
     for c in found:
         if c.text.startswith("Among the MPC+ESO rows"):
