@@ -20,6 +20,7 @@ from aafo_bench.outputs import claims
 from aafo_bench.outputs.claims import Cells
 from aafo_bench.outputs.doc_regions import Line, Num, body, compare, find, render, rewrite
 from aafo_bench.outputs.reproduce import TABLES, metric_unit, rows
+from aafo_bench.outputs.reproduce import cells as table_cells
 from aafo_bench.paper import PEAK_SPRING_TORQUE_NM, TABLE2
 from aafo_bench.scenario.loader import InputError
 
@@ -143,7 +144,8 @@ def table1_spread(cells: Cells) -> list[Line]:
         ("| cell | replicates | mean [1e-3 rad] | sd of one run | tolerance of the check |",),
         ("|---|---|---|---|---|",),
     ]
-    for (c, d), m in cells.by_cell.items():
+    for c, d in table_cells("table1"):
+        m = cells.by_cell[(c, d)]
         rep = m.get("replicates") or {}
         sd = ((rep.get("spread") or {}).get("rmse_rad") or {}).get("std")
         if not sd:
