@@ -27,9 +27,10 @@ def add_parsers(sub) -> None:
         help="run scenario files and write DIR/<name>/metrics.json",
         description="Run scenarios. PATH is a YAML file or a folder of them. Every file is "
         "validated before anything runs. For each scenario, DIR/<name>/metrics.json holds "
-        "rmse_rad, max_abs_error_rad, sim_time_s, wall_time_s and per-call controller "
-        "timing_us (mean, std, max, and over_budget: the calls longer than their period); "
-        "samples.npz the sampled signals; recording.rrd a rerun recording (see "
+        "rmse_rad and max_abs_error_rad (over the scoring window [metrics.settle_s, "
+        "duration_s]), max_abs_error_whole_run_rad, sim_time_s, wall_time_s and per-call "
+        "controller timing_us (mean, std, max, and over_budget: the calls longer than their "
+        "period); samples.npz the sampled signals; recording.rrd a rerun recording (see "
         "`aafo-bench view`).",
     )
     p_run.add_argument("paths", nargs="+", type=Path, metavar="PATH")

@@ -14,6 +14,7 @@ Per-call times are not in any region: they are this machine's at that moment, pr
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from aafo_bench.outputs import claims
@@ -30,9 +31,12 @@ SPREAD_TOL = 0.8  # an sd from 8 replicates is itself uncertain by ~27 % (1 / sq
 
 def cell_text(v: float) -> str:
     """Three significant figures, keeping trailing zeros (0.800, 9.74, 336)."""
-    from aafo_bench.outputs.report import _cell_text
-
-    return _cell_text(v)
+    if not math.isfinite(v):
+        return str(v)
+    if v == 0:
+        return "0"
+    digits = max(0, 2 - math.floor(math.log10(abs(v))))
+    return f"{v:.{digits}f}"
 
 
 def region_names(table: str) -> list[str]:

@@ -167,16 +167,6 @@ def write_figure(run: Path, metrics: dict, samples: dict, out: Path) -> Path:
     return path
 
 
-def _cell_text(v: float) -> str:
-    """Three significant figures, keeping trailing zeros (0.800, 9.74, 336)."""
-    if not np.isfinite(v):
-        return str(v)
-    if v == 0:
-        return "0"
-    digits = max(0, 2 - int(np.floor(np.log10(abs(v)))))
-    return f"{v:.{digits}f}"
-
-
 def format_markdown(
     table_rows: list[dict],
     t_rows: list[dict] | None = None,
