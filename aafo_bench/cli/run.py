@@ -259,22 +259,31 @@ def cmd_reproduce(args, recorder=None) -> int:
 
 
 def cmd_study(args, recorder=None) -> int:
-    """``reproduce delay`` / ``reproduce aan``: a study's runs, table and figure."""
+    """``reproduce delay`` / ``reproduce aan``: a study's runs, table and figure; with
+    --markdown-into / --check-markdown, its region ``<!-- reproduce NAME -->`` in the docs."""
     import importlib
 
+    from aafo_bench.outputs import doc_tables
+    from aafo_bench.outputs.doc_regions import render
     from aafo_bench.outputs.files import write_json_atomic, write_text_atomic
     from aafo_bench.resources import scenarios_dir
 
     study = importlib.import_module(STUDIES[args.table])
     load_plugins(args)
-    scenarios = study.scenarios(args.scenarios or scenarios_dir() / study.FOLDER, args.overrides)
-    check_outputs(args, scenarios)
     if args.figure is not None and args.figure.suffix.lower() != ".png":
         raise InputError(f"--figure {args.figure}: must end in .png")
+    into, check = _docs_options(args)
+    folder = args.scenarios or scenarios_dir() / study.FOLDER
+    scenarios = study.scenarios(folder, args.overrides)
+    check_outputs(args, scenarios)
     t0 = time.perf_counter()
-    results = run_all(args, scenarios, None, args.out, sys.stderr, recorder)
+    if args.from_runs is not None:
+        results = doc_tables.runs_from(args.from_runs, scenarios)
+    else:
+        results = run_all(args, scenarios, None, args.out, sys.stderr, recorder)
     tables = study.rows(results)
-    text = study.report(tables)
+    lines = study.report(tables)
+    text = render(lines) + "\n"
     if not args.quiet:
         print(text)
         print(f"{len(scenarios)} runs in {time.perf_counter() - t0:.1f} s")
@@ -284,7 +293,17 @@ def cmd_study(args, recorder=None) -> int:
         write_text_atomic(args.markdown, text)
     if args.figure is not None:
         study.figure(tables, args.figure)
-    return 1 if any_failed(results) else 0
+    failed = any_failed(results)
+    fresh = {args.table: lines}
+    if into and failed:
+        sys.stderr.write("aafo-bench: --markdown-into: a run failed; the files are unchanged\n")
+    elif into:
+        for path, new in doc_tables.rewritten(into, fresh).items():
+            write_text_atomic(path, new)
+    problems = doc_tables.differences(check, fresh, args.tolerance) if check else []
+    for line in problems:
+        print(f"differs: {line}")
+    return 1 if failed or problems else 0
 
 
 def cmd_check(args, recorder=None) -> int:

@@ -25,7 +25,12 @@ from aafo_bench.outputs.reproduce import cells as table_cells
 from aafo_bench.paper import PEAK_SPRING_TORQUE_NM, TABLE2
 from aafo_bench.scenario.loader import InputError
 
-SECTIONS = {"table1": ("", "claims", "spread"), "table2": ("", "stand", "claims")}
+SECTIONS = {
+    "table1": ("", "claims", "spread"),
+    "table2": ("", "stand", "claims"),
+    "delay": ("",),  # the studies (aafo_bench/studies): one region each
+    "aan": ("",),
+}
 SPREAD_TOL = 0.8  # an sd from 8 replicates is itself uncertain by ~27 % (1 / sqrt(2 x 7))
 
 

@@ -75,9 +75,9 @@ def rows(results: list[dict]) -> dict[str, list[dict]]:
     return {"pairs": out, "strides": strides}
 
 
-def report(tables: dict[str, list[dict]]) -> str:
-    """The pairs as markdown."""
-    from aafo_bench.studies.table import markdown
+def report(tables: dict[str, list[dict]]) -> list:
+    """The pairs as the lines of a generated region (``outputs.doc_regions``)."""
+    from aafo_bench.studies.table import heading, markdown
 
     table = markdown(
         [
@@ -97,7 +97,7 @@ def report(tables: dict[str, list[dict]]) -> str:
         ],
         tables["pairs"],
     )  # fmt: skip
-    return f"## Assist-as-needed against full compensation\n\n{table}\n"
+    return [*heading("#### Assist-as-needed against full compensation"), *table]
 
 
 def _m(x: float | None) -> float | None:

@@ -133,9 +133,9 @@ def _mrad(key: str):
     return lambda r: None if r.get(key) is None else r[key] * 1e3
 
 
-def report(tables: dict[str, list[dict]]) -> str:
-    """The study's tables as markdown."""
-    from aafo_bench.studies.table import markdown
+def report(tables: dict[str, list[dict]]) -> list:
+    """The study's tables as the lines of a generated region (``outputs.doc_regions``)."""
+    from aafo_bench.studies.table import heading, markdown
 
     grid = markdown(
         [
@@ -175,11 +175,14 @@ def report(tables: dict[str, list[dict]]) -> str:
         ],
         tables["mismatch"],
     )  # fmt: skip
-    return (
-        "## Delay compensation on the stand (compensated 90 ms, filtered Smith predictor)\n\n"
-        f"{grid}\n\n## The predictor's variants\n\n{variants}\n\n"
-        f"## Mismatch: true motor delay against a compensated 90 ms\n\n{mismatch}\n"
-    )
+    return [
+        *heading("#### Delay compensation on the stand (90 ms compensated, filtered Smith)"),
+        *grid, ("",),
+        *heading("#### The predictor's variants"),
+        *variants, ("",),
+        *heading("#### Mismatch: true motor delay against a compensated 90 ms"),
+        *mismatch,
+    ]  # fmt: skip
 
 
 def figure(tables: dict[str, list[dict]], path: Path) -> None:
