@@ -134,6 +134,71 @@ def test_a_full_disk_fails_the_run_and_keeps_the_previous_folder(tmp_path, limit
     assert not [x for x in out.iterdir() if ".tmp" in x.name]  # no temporary left
 
 
+# The writer process writes a recording into a pipe that nobody reads (a disk that stops
+# taking data), then the pipe's reader goes away (the disk fails). With rerun's file sink,
+# whatever was queued behind the blocked write (the recording's flush) was never answered:
+# the command hung (under load, about 1 run in 25). The pipe makes that moment certain.
+STALLING_DISK = r"""
+import fcntl, json, os, sys, termios, time
+from pathlib import Path
+
+import numpy as np
+
+from aafo_bench.outputs.recording import temporary_path
+from aafo_bench.outputs.writer import Recorder
+from aafo_bench.results import RunResult
+from aafo_bench.scenario.loader import load_scenario
+
+n = 60_000  # noise, so that the recording is some 1 MB however it is compressed
+rng = np.random.default_rng(0)
+samples = {"t": np.arange(n) / 1e3, "ref": rng.standard_normal(n), "angle": rng.standard_normal(n)}
+result = RunResult(load_scenario(Path(sys.argv[1])), samples, {}, 0.0)
+recorder = Recorder()
+stalled, fine = Path("stalled", "recording.rrd"), Path("fine", "recording.rrd")
+stalled.parent.mkdir()
+tmp = temporary_path(stalled, recorder._proc.pid)
+os.mkfifo(tmp)
+reader = os.open(tmp, os.O_RDONLY | os.O_NONBLOCK)  # a reader that reads nothing
+capacity = fcntl.fcntl(reader, fcntl.F_GETPIPE_SZ)
+recorder.submit(stalled, result, {}, "name: x\n")
+held, since = -1, time.monotonic()
+while True:  # until the pipe is full, or has taken nothing more for a while
+    now = int.from_bytes(fcntl.ioctl(reader, termios.FIONREAD, bytes(4)), sys.byteorder)
+    if now != held:
+        held, since = now, time.monotonic()
+    if now >= capacity or (now > 0 and time.monotonic() - since > 1.0):
+        break
+    time.sleep(0.01)
+time.sleep(0.5)  # whatever follows the blocked write is queued by now
+os.close(reader)  # the disk fails: the blocked write gets EPIPE
+first = recorder.completed(wait=True)
+recorder.submit(fine, result, {}, "name: x\n")  # and the writer still writes the next one
+second = recorder.completed(wait=True)
+recorder.close()
+print(json.dumps({"held": held, "first": first, "second": second,
+                  "left": sorted(p.name for p in stalled.parent.iterdir())}))
+"""
+
+
+def test_a_disk_that_stalls_then_fails_under_a_recording_fails_it_and_does_not_hang(tmp_path):
+    p = subprocess.Popen([sys.executable, "-c", STALLING_DISK, str(PD)], cwd=tmp_path,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)  # fmt: skip
+    try:
+        out, err = p.communicate(timeout=3 * HANG_S)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        out, err = p.communicate()
+        pytest.fail(f"the recording's writer hung after the disk failed\n{err}")
+    assert p.returncode == 0, err
+    got = json.loads(out)
+    assert got["held"] > 0  # the writer was writing into the pipe when it failed
+    assert got["first"] == [[str(Path("stalled", "recording.rrd")), False, "Broken pipe"]]
+    assert got["left"] == []  # neither the recording nor its temporary file
+    assert got["second"] == [[str(Path("fine", "recording.rrd")), True, ""]]
+    assert (tmp_path / "fine" / "recording.rrd").stat().st_size > 500_000
+
+
 def test_a_second_command_into_the_same_out_is_refused_and_writes_nothing(tmp_path):
     out = tmp_path / "out"
     p = start("run", SCENARIOS / "table1", "--out", out, "--jobs", "1", cwd=tmp_path)

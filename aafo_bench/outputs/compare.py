@@ -122,16 +122,19 @@ def _slug(text: str, i: int) -> str:
 
 
 def write_recording(path: Path, runs: list[dict]) -> None:
-    """One recording: each run under ``runs/<label>/``, a blueprint that overlays them."""
-    import os
+    """One recording: each run under ``runs/<label>/``, a blueprint that overlays them.
 
+    Raises:
+        OutputError: it could not be written (nothing is left under a temporary name).
+    """
     import rerun as rr
     import rerun.blueprint as rrb
 
+    from aafo_bench.outputs.files import write_bytes_atomic
+    from aafo_bench.outputs.recording import encode
     from aafo_bench.outputs.scene import TIMELINE
 
     digest = hashlib.sha256("".join(str(r["folder"].resolve()) for r in runs).encode())
-    rec = rr.RecordingStream("aafo_bench_compare", recording_id=f"compare-{digest.hexdigest()}")
     keys = [p[0] for p in PANELS] + ["ref"]
     views = []
     for key, title, _, _ in PANELS:
@@ -141,26 +144,25 @@ def write_recording(path: Path, runs: list[dict]) -> None:
             views.append(rrb.TimeSeriesView(origin="/", contents=contents, name=title))
     blueprint = rrb.Blueprint(rrb.Grid(*views, grid_columns=2),
                               rrb.TimePanel(state="collapsed", timeline=TIMELINE))  # fmt: skip
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    rec.save(tmp, default_blueprint=blueprint)
-    for i, r in enumerate(runs):
-        root = f"runs/{_slug(r['label'], i)}"
-        s = r["samples"]
-        t = np.asarray(s["t"], dtype=float)
-        for key in keys:
-            if key not in s:
-                continue
-            entity = f"{root}/{key}"
-            rec.log(entity, rr.SeriesLines(names=f"{r['label']}: {key}"), static=True)
-            values = np.asarray(s[key], dtype=float)
-            rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
-                             columns=rr.Scalars.columns(scalars=values))  # fmt: skip
-        rec.log(f"{root}/metrics", rr.TextDocument(json.dumps(r["metrics"], indent=2)),
-                static=True)  # fmt: skip
-    rec.flush()
-    rec.disconnect()
-    tmp.replace(path)
+
+    def log(rec) -> None:
+        for i, r in enumerate(runs):
+            root = f"runs/{_slug(r['label'], i)}"
+            s = r["samples"]
+            t = np.asarray(s["t"], dtype=float)
+            for key in keys:
+                if key not in s:
+                    continue
+                entity = f"{root}/{key}"
+                rec.log(entity, rr.SeriesLines(names=f"{r['label']}: {key}"), static=True)
+                values = np.asarray(s[key], dtype=float)
+                rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
+                                 columns=rr.Scalars.columns(scalars=values))  # fmt: skip
+            rec.log(f"{root}/metrics", rr.TextDocument(json.dumps(r["metrics"], indent=2)),
+                    static=True)  # fmt: skip
+
+    data = encode("aafo_bench_compare", f"compare-{digest.hexdigest()}", blueprint, log)
+    write_bytes_atomic(path, data)
 
 
 def write(folders: list[Path], out: Path, record: bool = True) -> list[Path]:

@@ -1,8 +1,13 @@
 """Rerun recordings of a run: every sampled signal, the model's bodies in 3D, the metadata.
 
 A recording is written after the run from the buffers the runner already keeps, one
-``send_columns`` call per signal, so it never touches the simulation loop. The file is
-written to a temporary name and renamed, so no reader sees half a recording.
+``send_columns`` call per signal, so it never touches the simulation loop. Rerun encodes it
+in memory (``encode``); this module writes the bytes to a temporary name and renames it, so
+no reader sees half a recording, and a failed write (a full disk) is an ``OSError`` here.
+Rerun's own file sink (``save``) is not used: in rerun 0.41, when its writer thread stops
+on a failed write while a flush is already queued behind that write, the flush is neither
+answered nor dropped, and ``flush()`` (or ``save()`` itself) waits forever. A loaded machine
+queues the flush early enough about once in 25 full-disk runs; the command then hung.
 
 Layout of ``recording.rrd`` (timeline ``sim_time``, the simulated time):
 
@@ -21,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -119,15 +125,14 @@ def write_recording(path: Path, result: RunResult, metrics: dict, scenario_yaml:
 
 
 def write_payload(path: Path, data: dict[str, Any]) -> None:
-    """Write a recording from ``payload(...)`` (atomically: temporary name, rename)."""
+    """Write a recording from ``payload(...)`` (atomically: temporary name, rename).
+
+    Raises:
+        OSError: it could not be written (nothing is left under the temporary name).
+    """
     import rerun as rr
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    rec = rr.RecordingStream("aafo_bench", recording_id=data["recording_id"])
-    try:
-        rec.save(tmp, default_blueprint=blueprint(data["series"], data["has_model"]))
+    def log(rec) -> None:
         rec.send_recording_name(data["name"])
         _log_signals(rec, rr, data["series"])
         if data["has_model"]:
@@ -138,10 +143,50 @@ def write_payload(path: Path, data: dict[str, Any]) -> None:
             "aafo_bench",
             rr.AnyValues(version=__version__, scenario=data["name"], **data["components"]),
         )
+
+    bp = blueprint(data["series"], data["has_model"])
+    write_rrd(path, encode("aafo_bench", data["recording_id"], bp, log))
+
+
+def encode(application_id: str, recording_id: str, default_blueprint, log: Callable) -> bytes:
+    """The bytes of an ``.rrd`` file: ``log(rec)`` logs into a stream kept in memory.
+
+    The blueprint is the recording's default one, as ``rec.save(default_blueprint=...)``
+    would store it; nothing here touches a file (see the module docstring).
+    """
+    import rerun as rr
+
+    rec = rr.RecordingStream(application_id, recording_id=recording_id)
+    try:
+        memory = rec.memory_recording()
+        rec.send_blueprint(default_blueprint, make_active=False, make_default=True)
+        log(rec)
+        return memory.drain_as_bytes()
     finally:
-        rec.flush()
         rec.disconnect()
-    tmp.replace(path)
+
+
+def temporary_path(path: Path, pid: int | None = None) -> Path:
+    """Where process ``pid`` (default: this one) writes ``path`` before renaming it."""
+    return path.with_name(f".{path.name}.tmp{os.getpid() if pid is None else pid}")
+
+
+def write_rrd(path: Path, data: bytes) -> None:
+    """Write an encoded recording at ``path``: to a temporary name, then renamed over it.
+
+    Raises:
+        OSError: it could not be written whole; the temporary file is removed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temporary_path(path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _series(result: RunResult) -> list[Series]:

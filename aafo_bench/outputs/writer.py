@@ -20,12 +20,15 @@ def write_checked(path: Path, data: dict) -> None:
     """Write a recording and read it back: a recording cut short (a full disk) is an error.
 
     Raises:
-        OSError: it could not be written whole (rerun's own error in the message).
+        OSError: it could not be written whole; the message is the reason alone
+            (``File too large``), the caller names the file.
     """
     try:
         write_payload(path, data)
-    except RuntimeError as exc:  # rerun's file sink reports a failed write this way
-        raise OSError(f"rerun could not write it ({exc}); is the disk full?") from None
+    except OSError as exc:  # a full disk, a file-size limit: nothing is left behind
+        raise OSError(exc.strerror or str(exc)) from None
+    except RuntimeError as exc:  # rerun's own errors
+        raise OSError(f"rerun could not encode it ({exc})") from None
     from rerun.chunk import RrdReader
 
     try:
@@ -33,7 +36,7 @@ def write_checked(path: Path, data: dict) -> None:
             raise OSError(f"{path}: the recording holds nothing after writing")
     except Exception as exc:  # rerun reports a cut-off file in its own ways
         path.unlink(missing_ok=True)
-        raise OSError(f"it could not be read back ({exc}); is the disk full?") from None
+        raise OSError(f"it could not be read back ({exc})") from None
 
 
 def _writer(todo, done) -> None:
