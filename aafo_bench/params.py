@@ -65,10 +65,18 @@ PME_FACTORS: dict[str, tuple[float, float]] = {
 }
 
 
-def true_ankle(variant: str, nominal: AnkleParams = NOMINAL_ANKLE) -> AnkleParams:
-    """The simulated plant's parameters for a PME variant ("nominal", "pme1", "pme2")."""
+def true_ankle(
+    variant: str,
+    nominal: AnkleParams = NOMINAL_ANKLE,
+    inertia_scale: float = 1.0,
+    damping_scale: float = 1.0,
+) -> AnkleParams:
+    """The simulated plant's parameters for a PME variant ("nominal", "pme1", "pme2"),
+    its J and B further multiplied by ``inertia_scale`` and ``damping_scale`` [-] (the
+    scenario's ``plant.true_inertia_scale``, ``true_damping_scale``; at 1 the product is
+    the variant's factor itself, bit for bit)."""
     j, b = PME_FACTORS[variant]
-    return nominal.scaled(inertia=j, damping=b)
+    return nominal.scaled(inertia=j * inertia_scale, damping=b * damping_scale)
 
 
 class DnSeaGeometry(Model):

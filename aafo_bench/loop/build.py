@@ -38,7 +38,8 @@ def make_plant(sc: Scenario, gait: GaitReference | None = None, ref=None):
     entry = registry.PLANTS.get(sc.plant.kind)
     if entry is None:
         raise PluginError(f"plant kind {sc.plant.kind!r} is not registered")
-    true = true_ankle(sc.plant.variant, nominal_params(sc))
+    p = sc.plant
+    true = true_ankle(p.variant, nominal_params(sc), p.true_inertia_scale, p.true_damping_scale)
     return entry.cls(sc.plant, PlantInputs(true, ref, make_disturbance(sc.disturbance, gait)))
 
 

@@ -58,6 +58,13 @@ class PlantSlot(Model):
     variant: Literal["nominal", "pme1", "pme2"] = "nominal"
     """The true plant: nominal, or the paper's modelling errors (PME1 J +33 %; PME2 J -33 %,
     B -50 %); the controllers keep the nominal model."""
+    true_inertia_scale: Annotated[Number, Field(ge=0.01, le=100.0)] = 1.0
+    """Multiplies the true plant's J (after ``variant``'s factor), for robustness sweeps
+    (``--sample plant.true_inertia_scale=uniform(0.67,1.33)``); the controllers keep the
+    nominal J. 1.33 is PME1's inertia [-]."""
+    true_damping_scale: Annotated[Number, Field(ge=0.0, le=100.0)] = 1.0
+    """Multiplies the true plant's B (after ``variant``'s factor), for robustness sweeps;
+    the controllers keep the nominal B. 0.5 is PME2's damping [-]."""
     timestep_s: Annotated[Number, Field(ge=1e-7, le=0.01)] = 1e-4
     """Physics step [s]."""
     inertia_kg_m2: Annotated[Number, Field(ge=1e-6, le=100.0)] = NOMINAL_ANKLE.inertia
