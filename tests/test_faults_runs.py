@@ -161,10 +161,13 @@ def test_a_failed_run_is_drawn(runs, tmp_path):
 
 
 def test_two_runs_of_one_name_are_not_drawn_over_each_other(runs, tmp_path):
+    """Each figure is named by its folder, with as many parents as tell them apart."""
     shutil.copytree(runs / "a_good", tmp_path / "again" / "a_good")
     r = cli("report", runs / "a_good", tmp_path / "again" / "a_good", "--out", "rep", cwd=tmp_path)
-    rejected(r, "scenario 'a_good' is also the run in")
-    nothing_written(tmp_path / "rep")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["rep/runs/a_good.png", "rep/again/a_good.png"]
+    for png in r.stdout.split():
+        assert (tmp_path / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_a_figure_that_cannot_be_written_is_found_before_drawing(runs, tmp_path):

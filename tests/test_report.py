@@ -1,5 +1,6 @@
-"""``aafo-bench report``: one PNG per run, of the promised pixel size and not blank; the
-paper-table markdown from ``report`` and ``reproduce --markdown`` against the paper's values."""
+"""``aafo-bench report``: one PNG per run, of the promised pixel size and not blank, named by
+its folder; the paper-table markdown from ``report`` (from each table's own runs) and
+``reproduce --markdown`` against the paper's values."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from matplotlib import image
 
 from aafo_bench.outputs.report import (
@@ -16,10 +18,19 @@ from aafo_bench.outputs.report import (
     FIGSIZE_IN,
     complete_tables,
     format_markdown,
+    table_problems,
     write_tables,
 )
 from aafo_bench.outputs.reproduce import rows
-from aafo_bench.paper import CONTROLLERS_TABLE1, DISTURBANCES_TABLE1, TABLE1_RMSE_RAD
+from aafo_bench.paper import (
+    CONTROLLERS_TABLE1,
+    CONTROLLERS_TABLE2,
+    DISTURBANCES_TABLE1,
+    DISTURBANCES_TABLE2,
+    TABLE1_RMSE_RAD,
+    TABLE2,
+)
+from tests.conftest import SCENARIOS
 from tests.test_cli import run_main, write_scenario
 
 
@@ -79,19 +90,63 @@ def test_report_bad_input(runs, tmp_path, capsys, case):
     assert not out.exists()
 
 
+def shipped_cells(table: str) -> dict[tuple[str, str], str]:
+    """Each cell of a table -> the name of its shipped scenario, read off the files: the
+    controller from the file's stem (``mpc_eso_pme1__gait`` is MPC+ESO PME1 / gait)."""
+    words = {"mpc": "MPC", "pd": "PD", "eso": "+ESO", "pme1": " PME1", "pme2": " PME2"}
+    out = {}
+    for path in sorted((SCENARIOS / table).glob("*.yaml")):
+        controller, disturbance = path.stem.split("__")
+        label = "".join(words[w] for w in controller.split("_"))
+        out[(label, disturbance)] = yaml.safe_load(path.read_text())["name"]
+    return out
+
+
 def fake_results(factor: float = 2.0) -> list[dict]:
-    """Every cell of Table 1 with ``factor`` times the paper's RMSE."""
+    """Every cell of Table 1, named as its shipped scenario, with ``factor`` times the
+    paper's RMSE."""
+    names = shipped_cells("table1")
     return [
         {
-            "scenario": f"s_{c}_{d}",
+            "scenario": names[(c, d)],
             "controller": c,
             "disturbance": d,
+            "plant": "ankle",
             "rmse_rad": factor * TABLE1_RMSE_RAD[(c, d)],
             "timing_us": {"pd": {"mean": 1.0, "std": 0.0, "max": 1.0, "calls": 1}},
         }
         for c in CONTROLLERS_TABLE1
         for d in DISTURBANCES_TABLE1
     ]
+
+
+def fake_results2(factor: float = 3.0) -> list[dict]:
+    """Every cell of Table 2 on the stand, ``factor`` times the paper's values."""
+    names = shipped_cells("table2")
+    return [
+        {
+            "scenario": names[(c, d)],
+            "controller": c,
+            "disturbance": d,
+            "plant": "stand",
+            "rmse_rad": factor * TABLE2[("rmse_rad", c, d)],
+            "mean_abs_current_a": factor * TABLE2[("mean_abs_current_a", c, d)],
+            "timing_us": {"pd": {"mean": 1.0, "std": 0.0, "max": 1.0, "calls": 1}},
+        }
+        for c in CONTROLLERS_TABLE2
+        for d in DISTURBANCES_TABLE2
+    ]
+
+
+def fake_run(folder: Path, metrics: dict) -> Path:
+    """A run folder as ``run`` writes it: metrics.json and a small samples.npz."""
+    folder.mkdir(parents=True)
+    (folder / "metrics.json").write_text(json.dumps(metrics))
+    t = np.linspace(0.0, 1.0, 11)
+    zero = np.zeros_like(t)
+    np.savez(folder / "samples.npz", t=t, ref=np.sin(t), angle=np.sin(t) * 0.9, u=t, u_d=zero,
+             tau_dist=zero)  # fmt: skip
+    return folder
 
 
 def parse_markdown(text: str) -> dict[str, list[str]]:
@@ -126,6 +181,83 @@ def test_tables_only_when_complete(tmp_path):
     assert "MPC+ESO PME2" in (tmp_path / "table1.md").read_text()
     assert complete_tables(results[1:]) == {}
     assert complete_tables([*results, results[0]]) == {}  # a cell twice is ambiguous
+
+
+def test_only_runs_of_the_tables_scenarios_belong_to_them():
+    results = fake_results()
+    custom = {**results[0], "scenario": "my_own_mpc"}  # the same cell, not the table's file
+    assert set(complete_tables([*results, custom])) == {"table1"}
+    point = {**results[0], "scenario": results[0]["scenario"] + "__0123456789ab"}  # a sweep's
+    assert set(complete_tables([*results[1:], point])) == set()
+    assert table_problems([point, custom]) == {}
+    on_the_stand = {**results[0], "plant": "stand"}
+    assert complete_tables([*results[1:], on_the_stand]) == {}
+
+
+def test_a_folder_of_both_tables_runs_gives_both(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    for m in [*fake_results(2.0), *fake_results2(3.0)]:
+        fake_run(runs / m["scenario"], m)
+    mine = {**fake_results()[4], "scenario": "mine"}  # a run of one's own, in a table's cell
+    fake_run(runs / "nested" / "mine", mine)
+    out = tmp_path / "rep"
+    rc, stdout, err = run_main(capsys, "report", str(runs), "--out", str(out))
+    assert rc == 0, err
+    assert err == ""  # both tables complete; nothing said about the run of one's own
+    assert len(stdout.split()) == 32 + 1 + 2
+    assert (out / "nested" / "mine.png").is_file() and len(list(out.glob("*.png"))) == 32
+    t1 = parse_markdown((out / "table1.md").read_text())
+    for (c, d), v in TABLE1_RMSE_RAD.items():
+        cell = t1[c][DISTURBANCES_TABLE1.index(d)]
+        ours, paper, ratio = re.fullmatch(r"(\S+) / (\S+) \((\S+)\)", cell).groups()
+        assert float(ours) == pytest.approx(2e3 * v, rel=5e-3) and ratio == "2.00"
+        assert float(paper) == pytest.approx(1e3 * v, rel=5e-3)
+    t2 = parse_markdown((out / "table2.md").read_text())  # its first table: rmse_rad
+    for c in CONTROLLERS_TABLE2:
+        for d, cell in zip(DISTURBANCES_TABLE2, t2[c], strict=True):
+            ours = float(cell.split(" / ")[0])
+            assert ours == pytest.approx(3e3 * TABLE2[("rmse_rad", c, d)], rel=5e-3)
+            assert cell.endswith("(3.00)")
+
+
+def test_custom_runs_say_nothing_about_the_tables(tmp_path, capsys):
+    base = fake_results()[13]  # PD+ESO / gait, say
+    fake_run(tmp_path / "runs" / "my_pd", {**base, "scenario": "my_pd"})
+    fake_run(tmp_path / "runs" / "sweep_point", {**base, "scenario": base["scenario"] + "__ab12"})
+    rc, stdout, err = run_main(capsys, "report", str(tmp_path / "runs"), "--out",
+                               str(tmp_path / "rep"))  # fmt: skip
+    assert rc == 0 and err == "", err
+    assert sorted(p.name for p in (tmp_path / "rep").iterdir()) == ["my_pd.png", "sweep_point.png"]
+    assert len(stdout.split()) == 2
+
+
+def test_an_incomplete_table_is_named_alone(tmp_path, capsys):
+    for m in [*fake_results2()[1:], *fake_results()[:3]]:
+        fake_run(tmp_path / "runs" / m["scenario"], m)
+    rc, _, err = run_main(capsys, "report", str(tmp_path / "runs"), "--out", str(tmp_path / "r"))
+    assert rc == 0
+    assert "no table2.md: 1 of 8 cells missing (e.g. MPC+ESO / none)" in err
+    assert "no table1.md: 21 of 24 cells missing" in err
+
+
+def test_figures_are_named_by_their_folders(tmp_path, capsys):
+    """Two runs of one scenario in two folders: two figures, each its own run's."""
+    from aafo_bench.outputs.report import figure_png, load_run
+
+    m = fake_results()[0]
+    a = fake_run(tmp_path / "runs" / "day1" / "x", m)
+    b = fake_run(tmp_path / "runs" / "day2" / "x", {**m, "rmse_rad": 1.0})
+    c = fake_run(tmp_path / "other" / "day1" / "x", {**m, "rmse_rad": 2.0})
+    d = fake_run(tmp_path / "more" / "day1" / "x", {**m, "rmse_rad": 3.0})
+    out = tmp_path / "rep"
+    rc, stdout, err = run_main(capsys, "report", str(tmp_path / "runs"), str(c), str(d),
+                               "--out", str(out))  # fmt: skip
+    assert rc == 0, err
+    want = {a: out / "runs" / "day1" / "x.png", b: out / "day2" / "x.png",
+            c: out / "other" / "day1" / "x.png", d: out / "more" / "day1" / "x.png"}  # fmt: skip
+    assert sorted(Path(line) for line in stdout.split()) == sorted(want.values())
+    for run, png in want.items():
+        assert png.read_bytes() == figure_png(*load_run(run))
 
 
 def test_reproduce_markdown(tmp_path, capsys):

@@ -3,12 +3,15 @@
 A run folder (``DIR/<name>``) holds ``metrics.json`` and ``samples.npz``; ``report`` draws
 one PNG per run from them (no recording needed): reference against actual angle, the
 tracking error, the ESO's estimated disturbance against the true one, and the motor
-current where the run has one (else the actuator torque). When the runs given hold every
-cell of a paper table, it also writes ``<table>.md`` with ours, the paper's and the ratio.
+current where the run has one (else the actuator torque). A run belongs to a paper table
+when it is a run of one of the table's shipped scenarios (its name, its plant and its
+cell); when the runs given hold every cell of a table, it also writes ``<table>.md`` with
+ours, the paper's and the ratio, from that table's runs alone.
 """
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +19,6 @@ import numpy as np
 
 from aafo_bench.outputs.run_files import read_metrics, read_samples
 from aafo_bench.scenario.loader import InputError
-from aafo_bench.text import safe
 
 FIGSIZE_IN = (8.0, 10.0)
 UNITS = {"_rad": (1e3, "1e-3 rad"), "_a": (1.0, "A"), "_nm": (1.0, "N m")}  # suffix: scale, unit
@@ -24,37 +26,15 @@ DPI = 100
 
 
 def find_runs(paths: list[Path]) -> list[Path]:
-    """Run folders among ``paths``: each a run (holds metrics.json) or a folder of runs.
+    """Run folders among and under ``paths`` (``report_paths.discover``; a sweep folder's
+    points are runs here).
 
     Raises:
         InputError: a path that does not exist, holds no run, or a run without samples.npz.
     """
-    runs: list[Path] = []
-    problems: list[str] = []
-    for p in paths:
-        if (p / "metrics.json").exists():
-            found = [p]
-        elif p.is_dir():
-            found = sorted(d for d in p.iterdir() if (d / "metrics.json").exists())
-            if not found:
-                problems.append(f"{p}: holds no run (no metrics.json in it or its subfolders)")
-        elif p.exists():
-            problems.append(f"{p}: not a run folder (expected DIR/<name> with metrics.json)")
-            found = []
-        else:
-            problems.append(f"{p}: no such folder")
-            found = []
-        for run in found:
-            if not (run / "samples.npz").exists():
-                problems.append(
-                    f"{run}: no samples.npz (written by `aafo-bench run` since recordings "
-                    "were added; run the scenario again)"
-                )
-            elif run not in runs:
-                runs.append(run)
-    if problems:
-        raise InputError(safe("\n".join(problems)))
-    return runs
+    from aafo_bench.outputs.report_paths import discover
+
+    return [run for run, _ in discover(paths, sweeps=False).runs]
 
 
 def load_run(run: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -152,16 +132,11 @@ def figure_png(metrics: dict, samples: dict) -> bytes:
     return buf.getvalue()
 
 
-def figure_path(run: Path, metrics: dict, out: Path) -> Path:
-    """Where a run's figure goes: ``out/<scenario>.png``."""
-    return out / f"{metrics.get('scenario', run.name)}.png"
-
-
-def write_figure(run: Path, metrics: dict, samples: dict, out: Path) -> Path:
-    """Draw a run (``load_run``'s metrics and samples) into ``out/<name>.png`` atomically."""
+def write_figure(run: Path, metrics: dict, samples: dict, path: Path) -> Path:
+    """Draw a run (``load_run``'s metrics and samples) into ``path`` atomically; the
+    command names it after the run's folder (``report_paths.figure_paths``)."""
     from aafo_bench.outputs.files import write_bytes_atomic
 
-    path = figure_path(run, metrics, out)
     write_bytes_atomic(path, figure_png(metrics, samples))
     return path
 
@@ -228,8 +203,41 @@ def format_markdown(
     return "\n".join(lines)
 
 
+TABLE_PLANTS = {"table1": "ankle", "table2": "stand"}  # the plant of each table's runs
+
+
+@functools.cache
+def table_scenarios(table: str) -> frozenset[str]:
+    """The names of a paper table's shipped scenarios (``scenarios/<table>/*.yaml``)."""
+    from aafo_bench.resources import scenarios_dir
+    from aafo_bench.scenario.loader import read_yaml
+
+    names = set()
+    for path in sorted((scenarios_dir() / table).glob("*.yaml")):
+        try:
+            data = read_yaml(path)
+        except InputError:
+            continue
+        names.add(str(data.get("name", path.stem)) if isinstance(data, dict) else path.stem)
+    return frozenset(names)
+
+
+def belongs(metrics: dict, table: str) -> bool:
+    """Whether a run is one of a paper table's: a run of one of the table's shipped
+    scenarios (by name), on the table's plant, in one of its cells. A run of anything else
+    (a sweep's point, a scenario of your own) belongs to no table."""
+    from aafo_bench.outputs.reproduce import cells
+
+    return (
+        metrics.get("scenario") in table_scenarios(table)
+        and metrics.get("plant", TABLE_PLANTS.get(table)) == TABLE_PLANTS.get(table)
+        and (metrics.get("controller"), metrics.get("disturbance")) in set(cells(table))
+    )
+
+
 def complete_tables(results: list[dict]) -> dict[str, list[dict]]:
-    """For each paper table whose every cell has exactly one run in ``results``, its runs.
+    """For each paper table whose every cell has exactly one of its runs in ``results``,
+    those runs.
 
     Returns:
         table name -> the metrics of its cells; tables with a missing or doubled cell are left
@@ -239,7 +247,8 @@ def complete_tables(results: list[dict]) -> dict[str, list[dict]]:
 
 
 def table_problems(results: list[dict]) -> dict[str, str]:
-    """Why a table that has some of its cells in ``results`` is not complete."""
+    """Why a table that has some of its runs in ``results`` is not complete (a table none
+    of whose runs is there is not mentioned)."""
     return {t: why for t, (runs, why) in _tables(results).items() if why and runs}
 
 
@@ -249,12 +258,10 @@ def _tables(results: list[dict]) -> dict[str, tuple[list[dict], str]]:
     out = {}
     for table in TABLES:
         grid = cells(table)
-        wanted = set(grid)
         by_cell: dict[tuple[str, str], list[dict]] = {}
         for m in results:
-            key = (m.get("controller"), m.get("disturbance"))
-            if key in wanted:
-                by_cell.setdefault(key, []).append(m)
+            if belongs(m, table):
+                by_cell.setdefault((m["controller"], m["disturbance"]), []).append(m)
         missing = [f"{c} / {d}" for c, d in grid if (c, d) not in by_cell]
         doubled = [f"{c} / {d}" for (c, d), ms in by_cell.items() if len(ms) > 1]
         unscored = [
