@@ -118,6 +118,14 @@ def _dependent(sweep: Sweep, key: str, other: str) -> bool:
     return True
 
 
+def _wide(sweep: Sweep, key: str) -> bool:
+    """Whether a numeric key's values are positive and span two decades or more (log x)."""
+    if not sweep.numeric_key(key):
+        return False
+    xs = [float(p.values[key]) for p in sweep.points]
+    return min(xs) > 0 and max(xs) >= 100 * min(xs)
+
+
 def _label(sweep: Sweep, group: tuple, keys: list[str]) -> str:
     base = sweep.base_labels.get(group[0], group[0])
     parts = [f"{k}={value_text(json.loads(v))}" for k, v in zip(keys, group[1:], strict=True)]
@@ -140,12 +148,14 @@ def _x(sweep: Sweep, key: str | None) -> tuple[dict[str, float], list[str] | Non
     }, [value_text(json.loads(c)) for c in cats]
 
 
-def _failed_crosses(ax, pts: list[SweepPoint], x: dict[str, float], colour, label: str) -> None:
+def _failed_crosses(ax, pts: list[SweepPoint], x: dict[str, float], colour, label: str,
+                    row: int) -> None:  # fmt: skip
     bad = [x[p.id] for p in pts if failed(p)]
-    if bad:
-        ax.scatter(bad, [0.03] * len(bad), marker="x", s=40, color=colour, lw=1.5,
-                   transform=ax.get_xaxis_transform(), clip_on=False, zorder=5,
-                   gid=f"failed:{label}")  # fmt: skip
+    if bad:  # at the foot of the panel, which is widened to hold them
+        ax.update_datalim([(v, 0.0) for v in bad], updatey=False)
+        y = 0.03 + 0.04 * (row % 6)  # each line's crosses a little above the last's
+        ax.scatter(bad, [y] * len(bad), marker="x", s=40, color=colour, lw=1.5, clip_on=False,
+                   transform=ax.get_xaxis_transform(), zorder=5, gid=f"failed:{label}")  # fmt: skip
 
 
 def _band_panel(ax, sweep, metric, key, colours) -> None:
@@ -180,7 +190,7 @@ def _band_panel(ax, sweep, metric, key, colours) -> None:
         if few and any(len(by_x[v]) > 1 for v in xs):
             ax.scatter(*zip(*few, strict=True), s=8, color=colour, alpha=0.6,
                        gid=f"points:{label}")  # fmt: skip
-        _failed_crosses(ax, pts, {k: v + shift for k, v in x.items()}, colour, label)
+        _failed_crosses(ax, pts, {k: v + shift for k, v in x.items()}, colour, label, i)
     if ticks is not None:
         ax.set_xticks(range(len(ticks)), [cut(t, 30) for t in ticks], fontsize=8)
 
@@ -188,7 +198,7 @@ def _band_panel(ax, sweep, metric, key, colours) -> None:
 def _scatter_panel(ax, sweep, metric, key, colours) -> None:
     scale = unit(metric)[0]
     x, _ = _x(sweep, key)
-    for group, pts in groups(sweep, sweep.grid).items():
+    for i, (group, pts) in enumerate(groups(sweep, sweep.grid).items()):
         label = _label(sweep, group, sweep.grid)
         colour = colours(label)
         good = [(x[p.id], v * scale) for p in pts if ok(p) and (v := p.value(metric)) is not None]
@@ -199,7 +209,7 @@ def _scatter_panel(ax, sweep, metric, key, colours) -> None:
             if xs.size >= TREND_MIN:
                 tx, ty = trend(xs, ys)
                 ax.plot(tx, ty, color=colour, lw=1.6, gid=f"trend:{label}")
-        _failed_crosses(ax, pts, x, colour, label)
+        _failed_crosses(ax, pts, x, colour, label, i)
 
 
 def trend(xs: np.ndarray, ys: np.ndarray, bins: int = TREND_BINS):
@@ -285,6 +295,8 @@ def figure(sweep: Sweep, metric: str, marks: list[Mark] = (), title: str = ""):
         else:
             _band_panel(ax, sweep, metric, key, colours)
         _marks_1d(ax, key, marks)
+        if key is not None and _wide(sweep, key):
+            ax.set_xscale("log")
         ax.set_xlabel((key or "base") + (" (Monte Carlo)" if key in sweep.sampled else ""))
         ax.set_ylabel(axis_label(metric))
         ax.grid(True, lw=0.3)
