@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 from pathlib import Path
 
 from aafo_bench.cli.common import add_out, add_quiet, check_outputs, output_problems
@@ -24,16 +25,19 @@ def add_parsers(sub) -> None:
         "report",
         help="PNG figures of runs (like the paper's Figs. 7 and 10) and of sweeps; "
         "tables as markdown",
-        description="Draw one PNG per run from its samples.npz and metrics.json: reference "
-        "against actual angle, tracking error, estimated against true disturbance, motor "
-        "current (or torque). RUN_DIR is a run folder (DIR/<name>), a sweep folder (with "
-        "sweep.json and sweep.csv) or a folder searched for them. Each run's figure is "
-        "named by its folder: DIR/<folder>.png, or its path below RUN_DIR for nested runs. "
-        "When the runs of a paper table's shipped scenarios hold every cell of the table, "
-        "also write <table>.md from them. A sweep folder gives sweep_<metric>.png per "
-        "metric (each metric against each swept key: medians and 10-90 % bands over seeds "
-        "and Monte Carlo samples, failed points as crosses) and sweep.md, its table "
-        "(in DIR/<sweep folder>/ when several sweeps are given).",
+        description=textwrap.fill(
+            "Draw one PNG per run from its samples.npz and metrics.json: reference "
+            "against actual angle, tracking error, estimated against true disturbance, motor "
+            "current (or torque). RUN_DIR is a run folder (DIR/<name>), a sweep folder (with "
+            "sweep.json and sweep.csv) or a folder searched for them. Each run's figure is "
+            "named by its folder: DIR/<folder>.png, or its path below RUN_DIR for nested runs. "
+            "When the runs of a paper table's shipped scenarios hold every cell of the table, "
+            "also write <table>.md from them. A sweep folder gives sweep_<metric>.png per "
+            "metric (each metric against each swept key: medians and 10-90 % bands over seeds "
+            "and Monte Carlo samples, failed points as crosses) and sweep.md, its table "
+            "(in DIR/<sweep folder>/ when several sweeps are given).",
+            88,
+        ),
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -132,15 +132,6 @@ def figure_png(metrics: dict, samples: dict) -> bytes:
     return buf.getvalue()
 
 
-def write_figure(run: Path, metrics: dict, samples: dict, path: Path) -> Path:
-    """Draw a run (``load_run``'s metrics and samples) into ``path`` atomically; the
-    command names it after the run's folder (``report_paths.figure_paths``)."""
-    from aafo_bench.outputs.files import write_bytes_atomic
-
-    write_bytes_atomic(path, figure_png(metrics, samples))
-    return path
-
-
 def _cell_text(v: float) -> str:
     """Three significant figures, keeping trailing zeros (0.800, 9.74, 336)."""
     if not np.isfinite(v):
