@@ -39,7 +39,8 @@ def make_plant(sc: Scenario, gait: GaitReference | None = None, ref=None, distur
     entry = registry.PLANTS.get(sc.plant.kind)
     if entry is None:
         raise PluginError(f"plant kind {sc.plant.kind!r} is not registered")
-    true = true_ankle(sc.plant.variant, nominal_params(sc))
+    p = sc.plant
+    true = true_ankle(p.variant, nominal_params(sc), p.true_inertia_scale, p.true_damping_scale)
     dist = disturbance if disturbance is not None else make_disturbance(sc.disturbance, gait)
     return entry.cls(sc.plant, PlantInputs(true, ref, dist, sc.disturbance.kind != "none"))
 
