@@ -13,12 +13,15 @@ from typing import Any
 
 import numpy as np
 
-from aafo_bench.outputs.report import UNITS
 from aafo_bench.outputs.sweep_data import Sweep, SweepPoint
 from aafo_bench.text import cut, safe
 
 BAND = (10.0, 90.0)  # percentiles of the band [%]
 MAX_LISTED = 50  # failed points listed in the summary
+
+
+# How a metric is shown, by the suffix of its name: (scale from SI, unit).
+UNITS = {"_rad": (1e3, "1e-3 rad"), "_a": (1.0, "A"), "_nm": (1.0, "N m")}
 
 
 def unit(metric: str) -> tuple[float, str]:
