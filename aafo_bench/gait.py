@@ -155,6 +155,34 @@ def _errors(series: FourierSeries, phase, values) -> tuple[float, float]:
     return float(np.sqrt(np.mean(err**2))), float(np.max(np.abs(err)))
 
 
+@cache
+def _winter_fit(harmonics: int) -> tuple[dict[str, FourierSeries], dict]:
+    """The unscaled fits of Winter's angle and moment with ``harmonics`` harmonics, and the
+    fit report; computed once per process (the fit is deterministic, and a sweep's points
+    in one worker share it). The series are immutable; callers copy the report."""
+    res, raw = _load_csv(RESAMPLED_FILE), _load_csv(RAW_FRAMES_FILE)
+    pct = res["percent_cycle"]
+    if not np.array_equal(pct, np.arange(101.0)):
+        raise ValueError(f"{RESAMPLED_FILE} must hold rows for 0..100 % in 1 % steps")
+    report: dict = {"harmonics": int(harmonics)}
+    series = {}
+    for name, column, unit in (
+        ("angle", "angle_rad", "rad"),
+        ("moment", "moment_nm_per_kg", "nm_per_kg"),
+    ):
+        y = res[column]
+        samples = np.concatenate([[0.5 * (y[0] + y[-1])], y[1:-1]])
+        fitted = FourierSeries.fit(pct[:-1] / 100.0, samples, harmonics)
+        series[name] = fitted
+        rms, peak = _errors(fitted, raw["percent_cycle"] / 100.0, raw[column])
+        report[f"{name}_rms_{unit}"], report[f"{name}_max_{unit}"] = rms, peak
+        rms, peak = _errors(fitted, pct / 100.0, y)
+        report[f"resampled_{name}_rms_{unit}"] = rms
+        report[f"resampled_{name}_max_{unit}"] = peak
+        report[f"{name}_closure_{unit}"] = float(y[-1] - y[0])
+    return series, report
+
+
 @dataclass(frozen=True)
 class GaitReference:
     """Periodic ankle reference over time.
@@ -220,26 +248,8 @@ class GaitReference:
         Returns:
             The reference; ``fit_report()`` gives the fit error and the scales applied.
         """
-        res, raw = _load_csv(RESAMPLED_FILE), _load_csv(RAW_FRAMES_FILE)
-        pct = res["percent_cycle"]
-        if not np.array_equal(pct, np.arange(101.0)):
-            raise ValueError(f"{RESAMPLED_FILE} must hold rows for 0..100 % in 1 % steps")
-        report: dict = {"harmonics": int(harmonics)}
-        series = {}
-        for name, column, unit in (
-            ("angle", "angle_rad", "rad"),
-            ("moment", "moment_nm_per_kg", "nm_per_kg"),
-        ):
-            y = res[column]
-            samples = np.concatenate([[0.5 * (y[0] + y[-1])], y[1:-1]])
-            fitted = FourierSeries.fit(pct[:-1] / 100.0, samples, harmonics)
-            series[name] = fitted
-            rms, peak = _errors(fitted, raw["percent_cycle"] / 100.0, raw[column])
-            report[f"{name}_rms_{unit}"], report[f"{name}_max_{unit}"] = rms, peak
-            rms, peak = _errors(fitted, pct / 100.0, y)
-            report[f"resampled_{name}_rms_{unit}"] = rms
-            report[f"resampled_{name}_max_{unit}"] = peak
-            report[f"{name}_closure_{unit}"] = float(y[-1] - y[0])
+        series, report = _winter_fit(int(harmonics))
+        report = dict(report)
         scale_angle = scale_moment = 1.0
         if angle_range_rad is not None:
             lo, hi = series["angle"].extrema()
