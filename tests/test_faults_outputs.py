@@ -231,6 +231,21 @@ def test_a_step_of_1e308_rad_gives_strict_json(tmp_path):
     assert m["scenario"] == "t1_pd_none"
 
 
+def test_scores_that_overflow_fail_the_run_with_a_message(tmp_path):
+    # The controller does nothing, so the error is the step itself: finite (1e308 rad)
+    # but its square is not. The run is not a success whose RMSE is missing.
+    path = scenario(tmp_path / "s.yaml", reference={"kind": "step", "amplitude_rad": 1e308},
+                    controller__kp_nm_per_rad=0.0, controller__kd_nms_per_rad=0.0)  # fmt: skip
+    r = cli("run", path, "--out", tmp_path / "o", "--no-record", cwd=tmp_path)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr and "RuntimeWarning" not in r.stderr, r.stderr
+    m = strict_json((tmp_path / "o" / "t1_pd_none" / "metrics.json").read_text())
+    assert m["status"] == "error" and m["rmse_rad"] is None
+    assert m["failed_at_s"] == 0.05 and "rmse_rad" in m["message"]
+    assert m["max_abs_error_rad"] == 1e308  # what does have a value keeps it
+    assert "rmse_rad has no finite value" in r.stderr
+
+
 def test_the_json_writer_refuses_what_json_cannot_say(tmp_path):
     for bad in (float("nan"), float("inf"), -float("inf")):
         with pytest.raises(OutputError, match="not JSON compliant"):

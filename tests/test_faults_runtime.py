@@ -91,6 +91,8 @@ def test_a_signal_ends_the_whole_command_promptly_and_leaves_no_process(tmp_path
     assert group_left(pgid) == []
     for d in out.glob("t1_*"):  # every folder under its final name is complete
         assert_complete(d)
+    # and the command took its staging folders with it (workers' and recordings')
+    assert not [x.name for x in out.iterdir() if ".tmp" in x.name]
 
 
 def test_kill_9_of_the_main_process_leaves_no_orphan(tmp_path):
@@ -156,6 +158,7 @@ result = RunResult(load_scenario(Path(sys.argv[1])), samples, {}, 0.0)
 recorder = Recorder()
 stalled, fine = Path("stalled", "recording.rrd"), Path("fine", "recording.rrd")
 stalled.parent.mkdir()
+fine.parent.mkdir()  # the bench writes recordings into run folders it made
 tmp = temporary_path(stalled, recorder._proc.pid)
 os.mkfifo(tmp)
 reader = os.open(tmp, os.O_RDONLY | os.O_NONBLOCK)  # a reader that reads nothing
@@ -238,3 +241,16 @@ def test_kills_at_random_moments_leave_the_old_run_or_the_new_one(tmp_path):
         assert_complete(folder)
         seen.add(json.loads((folder / "metrics.json").read_text())["rmse_rad"] == old)
     print(f"kept the old run: {sorted(seen)}")
+
+
+def test_bench_on_a_full_disk_with_a_cold_kernel_cache_is_one_message(tmp_path):
+    """numba writes its cache the first time a kernel compiles; on a full disk that is a
+    failed bench (exit 1, one line), not numba's traceback."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    r = run_cli("bench", "--quick", "--json", tmp_path / "b.json", cwd=tmp_path, env=env,
+                preexec_fn=_limited(1024))  # fmt: skip
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr
+    want = "aafo-bench: bench failed: cannot write: File too large"
+    assert r.stderr.strip().splitlines() == [want]
+    assert not (tmp_path / "b.json").exists()

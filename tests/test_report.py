@@ -138,10 +138,18 @@ def fake_results2(factor: float = 3.0) -> list[dict]:
     ]
 
 
-def fake_run(folder: Path, metrics: dict) -> Path:
-    """A run folder as ``run`` writes it: metrics.json and a small samples.npz."""
+def fake_run(folder: Path, metrics: dict, edits: list[str] | None = None) -> Path:
+    """A run folder as ``run`` writes it: metrics.json, a small samples.npz and, for a run
+    of a shipped scenario, its scenario.json (with ``--set``-style ``edits``)."""
+    from aafo_bench.outputs.report import shipped_files
+    from aafo_bench.scenario.loader import load_scenario
+
     folder.mkdir(parents=True)
     (folder / "metrics.json").write_text(json.dumps(metrics))
+    for table in ("table1", "table2"):
+        if (path := shipped_files(table).get(metrics["scenario"])) is not None:
+            sc = load_scenario(path, edits or [])
+            (folder / "scenario.json").write_text(sc.model_dump_json(indent=2) + "\n")
     t = np.linspace(0.0, 1.0, 11)
     zero = np.zeros_like(t)
     np.savez(folder / "samples.npz", t=t, ref=np.sin(t), angle=np.sin(t) * 0.9, u=t, u_d=zero,
@@ -218,6 +226,33 @@ def test_a_folder_of_both_tables_runs_gives_both(tmp_path, capsys):
             ours = float(cell.split(" / ")[0])
             assert ours == pytest.approx(3e3 * TABLE2[("rmse_rad", c, d)], rel=5e-3)
             assert cell.endswith("(3.00)")
+
+
+def test_a_table_with_runs_not_as_shipped_says_which_and_how(tmp_path, capsys):
+    """A cell rerun later with another --set is named in table1.md and on stderr, so a
+    folder of mixed settings is not taken for the paper's table; so are edits all share."""
+    results = fake_results(2.0)
+    redone = results[5]["scenario"]
+    for m in results:
+        edits = ["duration_s=2.2"] + (["controller.rate_hz=50"] if m["scenario"] == redone else [])
+        fake_run(tmp_path / "runs" / m["scenario"], m, edits)
+    out = tmp_path / "rep"
+    rc, _, err = run_main(capsys, "report", str(tmp_path / "runs"), "--out", str(out))
+    assert rc == 0, err
+    text = (out / "table1.md").read_text()
+    assert "Not run as shipped" in text
+    assert "* all 24 runs: duration_s = 2.2 (shipped 4.4)" in text
+    line = f"* {tmp_path / 'runs' / redone}: controller.rate_hz = 50.0 (shipped "
+    assert line in text and text.count("controller.rate_hz") == 1
+    assert err.count("warning: table1.md: not run as shipped") == 2, err
+    # as shipped: nothing said
+    for m in results:
+        (tmp_path / "runs" / m["scenario"] / "scenario.json").unlink()
+        (tmp_path / "again" / m["scenario"]).parent.mkdir(exist_ok=True)
+        fake_run(tmp_path / "again" / m["scenario"], m)
+    rc, _, err = run_main(capsys, "report", str(tmp_path / "again"), "--out", str(tmp_path / "r2"))
+    assert rc == 0 and err == "", err
+    assert "Not run as shipped" not in (tmp_path / "r2" / "table1.md").read_text()
 
 
 def test_custom_runs_say_nothing_about_the_tables(tmp_path, capsys):

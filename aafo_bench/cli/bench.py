@@ -92,6 +92,20 @@ def _read_bench_json(path: Path) -> dict:
     return data
 
 
+def _measured(fn, *args, **kw):
+    """``fn(*args, **kw)``; a file the measurements themselves must write (numba's cache
+    of a kernel compiled for the first time, on a full disk) is a failure, exit 1."""
+    from aafo_bench.outputs.files import OutputError
+    from aafo_bench.text import safe
+
+    try:
+        return fn(*args, **kw)
+    except OSError as exc:
+        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        why = exc.strerror or str(exc)
+        raise OutputError(safe(f"bench failed: cannot write{where}: {why}")) from None
+
+
 def cmd_bench(args) -> int:
     from aafo_bench.bench.format import format_bench, format_scenarios
     from aafo_bench.bench.measure import run_bench
@@ -119,10 +133,10 @@ def cmd_bench(args) -> int:
                     f"{f}: duration_s = {sc.duration_s:g} s is shorter than one controller "
                     f"period ({1.0 / sc.controller.rate_hz:g} s): nothing to measure"
                 )
-        result = bench_scenarios(scenarios, quick=args.quick)
+        result = _measured(bench_scenarios, scenarios, quick=args.quick)
         print(format_scenarios(result))
     else:
-        result = run_bench(quick=args.quick)
+        result = _measured(run_bench, args.quick)
         print(format_bench(result))
         if args.plot is not None:
             from aafo_bench.bench.plot import write_bench_figure

@@ -248,11 +248,14 @@ def run_all(
         if n_extra and not args.quiet:
             print(f"first {n_extra} replicate run(s) to average (replicates:)", file=stream)
         runs = run_many(scenarios, out_dir, args.jobs, sources=sources, recorder=recorder)
-        for k, (i, metrics) in enumerate(runs, start=1):
-            results[i] = metrics
-            if not args.quiet:
-                line = summary_line(k, n, metrics, eta.finished(i, metrics))
-                print(line, file=stream, flush=True)
+        try:
+            for k, (i, metrics) in enumerate(runs, start=1):
+                results[i] = metrics
+                if not args.quiet:
+                    line = summary_line(k, n, metrics, eta.finished(i, metrics))
+                    print(line, file=stream, flush=True)
+        finally:
+            runs.close()  # interrupted: the workers stop before the lock is let go
     for metrics in results:
         if metrics.get("status", "ok") != "ok":
             sys.stderr.write(f"aafo-bench: run failed: {metrics['message']}\n")

@@ -32,7 +32,9 @@ def add_parsers(sub) -> None:
             "sweep.json and sweep.csv) or a folder searched for them. Each run's figure is "
             "named by its folder: DIR/<folder>.png, or its path below RUN_DIR for nested runs. "
             "When the runs of a paper table's shipped scenarios hold every cell of the table, "
-            "also write <table>.md from them. A sweep folder gives sweep_<metric>.png per "
+            "also write <table>.md from them (naming any run whose scenario.json is not its "
+            "shipped scenario, with the keys that differ). A sweep folder gives "
+            "sweep_<metric>.png per "
             "metric (each metric against each swept key: medians and 10-90 % bands over seeds "
             "and Monte Carlo samples, failed points as crosses) and sweep.md, its table "
             "(in DIR/<sweep folder>/ when several sweeps are given).",
@@ -102,7 +104,13 @@ def cmd_report(args) -> int:
     """Read and check every run and sweep, draw everything, check the outputs, and only
     then write: anything that cannot be read or drawn leaves nothing written (exit 2)."""
     from aafo_bench.outputs.files import write_bytes_atomic
-    from aafo_bench.outputs.report import figure_png, load_runs, table_problems, table_texts
+    from aafo_bench.outputs.report import (
+        figure_png,
+        load_runs,
+        table_notes,
+        table_problems,
+        table_texts,
+    )
     from aafo_bench.outputs.report_paths import discover, figure_paths
 
     check_outputs(args)
@@ -127,7 +135,8 @@ def cmd_report(args) -> int:
     ):
         files.put(path, figure_png(metrics, samples), f"run {run}")
     results = [metrics for metrics, _ in loaded]
-    for path, text in table_texts(results, args.out).items():
+    notes = table_notes(runs, results)
+    for path, text in table_texts(results, args.out, notes).items():
         files.put(path, text.encode("utf-8"), "the paper table's runs")
     problems = output_problems([(str(path), path, "file") for path in files])
     if problems:
@@ -139,4 +148,7 @@ def cmd_report(args) -> int:
     if not args.quiet:
         for table, why in table_problems(results).items():
             print(f"no {table}.md: {why}", file=sys.stderr)
+    for table, lines in notes.items():  # a warning even with --quiet: the table is not the paper's
+        for line in lines:
+            print(f"aafo-bench: warning: {table}.md: not run as shipped: {line}", file=sys.stderr)
     return 0

@@ -135,6 +135,11 @@ def compute_metrics(result: RunResult) -> dict[str, Any]:
     included. A failed run (``status`` "diverged" or "error") is scored on what it recorded
     before the failure, which ``failed_at_s`` and ``message`` describe.
     """
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported, below
+        return _compute(result)
+
+
+def _compute(result: RunResult) -> dict[str, Any]:
     sc = result.scenario
     s = result.samples
     window = scoring_window(s["t"], sc.metrics.settle_s)
@@ -175,4 +180,27 @@ def compute_metrics(result: RunResult) -> dict[str, Any]:
         if summary:
             out[kind] = summary
     out["components"] = result.components
-    return _finite(out)
+    return _finite(_overflowed(out, [*SCORES, *result.plant_metrics], sc.duration_s))
+
+
+# The tracking scores every run has; with the plant's own (current, spring torque), a run
+# is only a success when each of them has a value.
+SCORES = (
+    "rmse_rad",
+    "max_abs_error_rad",
+    "max_abs_error_whole_run_rad",
+    "mean_abs_torque_nm",
+    "peak_torque_nm",
+)
+
+
+def _overflowed(out: dict[str, Any], keys: list[str], end_s: float) -> dict[str, Any]:
+    """A run whose scores overflow (finite samples too large to square) failed: exit 1."""
+    bad = [k for k in keys if isinstance(out.get(k), float) and not math.isfinite(out[k])]
+    if bad and out["status"] == "ok":
+        out["status"], out["failed_at_s"] = "error", float(end_s)
+        out["message"] = (
+            f"{', '.join(bad)} {'has' if len(bad) == 1 else 'have'} no finite value: the "
+            "samples are finite but too large to score (an overflow); metrics.json holds null"
+        )
+    return out

@@ -121,6 +121,7 @@ def write_recording(path: Path, result: RunResult, metrics: dict, scenario_yaml:
         metrics: the run's metrics.json content.
         scenario_yaml: the scenario's YAML text, stored as-is.
     """
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     write_payload(path, payload(result, metrics, scenario_yaml))
 
 
@@ -174,11 +175,13 @@ def temporary_path(path: Path, pid: int | None = None) -> Path:
 def write_rrd(path: Path, data: bytes) -> None:
     """Write an encoded recording at ``path``: to a temporary name, then renamed over it.
 
+    The folder must exist: a recording whose run was cancelled, its staging folder
+    removed, fails here rather than create that folder again.
+
     Raises:
         OSError: it could not be written whole; the temporary file is removed.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = temporary_path(path)
     try:
         with open(tmp, "wb") as f:

@@ -162,19 +162,62 @@ TABLE_PLANTS = {"table1": "ankle", "table2": "stand"}  # the plant of each table
 
 
 @functools.cache
-def table_scenarios(table: str) -> frozenset[str]:
-    """The names of a paper table's shipped scenarios (``scenarios/<table>/*.yaml``)."""
+def shipped_files(table: str) -> dict[str, Path]:
+    """A paper table's shipped scenarios by name: ``scenarios/<table>/*.yaml``."""
     from aafo_bench.resources import scenarios_dir
     from aafo_bench.scenario.loader import read_yaml
 
-    names = set()
+    names = {}
     for path in sorted((scenarios_dir() / table).glob("*.yaml")):
         try:
             data = read_yaml(path)
         except InputError:
             continue
-        names.add(str(data.get("name", path.stem)) if isinstance(data, dict) else path.stem)
-    return frozenset(names)
+        names[str(data.get("name", path.stem)) if isinstance(data, dict) else path.stem] = path
+    return names
+
+
+def table_scenarios(table: str) -> frozenset[str]:
+    """The names of a paper table's shipped scenarios (``scenarios/<table>/*.yaml``)."""
+    return frozenset(shipped_files(table))
+
+
+def _flat(d: dict, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def not_as_shipped(run: Path, metrics: dict, table: str) -> dict[str, tuple[Any, Any]]:
+    """How the run in folder ``run``, one of ``table``'s, was not run with its shipped
+    scenario as it now reads: each differing key of its scenario.json, with (its value,
+    the shipped value); empty when it was run as shipped."""
+    from aafo_bench.outputs.run_files import read_json
+    from aafo_bench.scenario.loader import load_scenario
+
+    path = shipped_files(table)[metrics["scenario"]]
+    shipped = _flat(load_scenario(path).model_dump(mode="json"))
+    try:
+        ran = read_json(run / "scenario.json")
+    except InputError:
+        return {"scenario.json": ("unreadable", "a scenario")}
+    ran = _flat(ran) if isinstance(ran, dict) else {}
+    keys = sorted(k for k in set(shipped) | set(ran) if shipped.get(k) != ran.get(k))
+    return {k: (ran.get(k), shipped.get(k)) for k in keys}
+
+
+def _said(diffs: dict[str, tuple[Any, Any]], shown: int = 3) -> str:
+    from aafo_bench.text import short
+
+    keys = list(diffs)
+    text = ", ".join(
+        f"{k} = {short(diffs[k][0], 40)} (shipped {short(diffs[k][1], 40)})" for k in keys[:shown]
+    )
+    return text + (f" and {len(keys) - shown} more" if len(keys) > shown else "")
 
 
 def belongs(metrics: dict, table: str) -> bool:
@@ -237,14 +280,42 @@ def _tables(results: list[dict]) -> dict[str, tuple[list[dict], str]]:
     return out
 
 
-def table_texts(results: list[dict], out: Path) -> dict[Path, str]:
+def table_notes(runs: list[Path], results: list[dict]) -> dict[str, list[str]]:
+    """Per complete paper table, what of its runs was not run with the shipped scenarios
+    as they now read (a ``--set``, a ``--duration``, an older file): first what all of
+    them share, then each run that differs from the others too."""
+    notes: dict[str, list[str]] = {}
+    for table, members in complete_tables(results).items():
+        got = [
+            (run, not_as_shipped(run, m, table))
+            for run, m in zip(runs, results, strict=True)
+            if any(m is x for x in members)
+        ]
+        first = got[0][1] if got else {}
+        common = {k: v for k, v in first.items() if all(d.get(k) == v for _, d in got)}
+        lines = [f"all {len(got)} runs: {_said(common)}"] if common else []
+        for run, d in got:
+            if own := {k: v for k, v in d.items() if k not in common}:
+                lines.append(f"{run}: {_said(own)}")
+        if lines:
+            notes[table] = lines
+    return notes
+
+
+def table_texts(
+    results: list[dict], out: Path, notes: dict[str, list[str]] | None = None
+) -> dict[Path, str]:
     """``out/<table>.md`` and its markdown for every complete paper table among ``results``."""
     from aafo_bench.outputs.reproduce import rows, timing_rows
 
-    return {
-        out / f"{table}.md": format_markdown(rows(table, runs), timing_rows(runs), table)
-        for table, runs in complete_tables(results).items()
-    }
+    texts = {}
+    for table, runs in complete_tables(results).items():
+        text = format_markdown(rows(table, runs), timing_rows(runs), table)
+        if lines := (notes or {}).get(table):
+            text += "\nNot run as shipped (these cells are not the paper's setting):\n\n"
+            text += "".join(f"* {line}\n" for line in lines)
+        texts[out / f"{table}.md"] = text
+    return texts
 
 
 def write_tables(results: list[dict], out: Path) -> list[Path]:

@@ -10,7 +10,10 @@ leaves the previous complete folder; its staging folder is removed, or, after a
 ``kill -9``, by the next command into the same ``DIR``.
 
 A command holds ``DIR/.aafo-bench.lock`` (``flock``) while it writes there; a second one
-exits 2 saying who holds it. The kernel releases the lock when the holder dies.
+exits 2 saying who holds it. The kernel releases the lock when the holder dies. A command
+removes its staging folders when it ends, however it ends (Ctrl-C, SIGTERM, a failure);
+after a ``kill -9`` the next command into ``DIR`` does. The lock file itself stays: it is
+empty of meaning once no process holds it.
 """
 
 from __future__ import annotations
@@ -139,6 +142,9 @@ class OutputLock:
 
     def __exit__(self, *exc) -> None:
         if self._fd is not None:
+            # An interrupted or failed command leaves no staging folder of its own: the
+            # holder's workers are stopped by now (the callers close their runs first).
+            clean_stale(self.out_dir)
             os.close(self._fd)  # releases the flock; the file stays for the next command
             self._fd = None
 

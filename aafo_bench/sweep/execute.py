@@ -28,8 +28,11 @@ def run_local(points: list[Point], out: Path, jobs: int | None, recorder, progre
         [p.scenario for p in points], out, jobs,
         sources=[p.source for p in points], recorder=recorder,
     )  # fmt: skip
-    for i, metrics in runs:
-        progress(points[i], metrics)
+    try:
+        for i, metrics in runs:
+            progress(points[i], metrics)
+    finally:
+        runs.close()  # interrupted: the workers stop before the lock is let go
 
 
 def run_dask(
