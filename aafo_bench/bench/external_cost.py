@@ -128,7 +128,8 @@ def external_cost(quick: bool = False) -> dict:
     }
     with tempfile.TemporaryDirectory(prefix="aafo-bench-ext-") as tmp:
         folder = Path(tmp)
-        clients = {"python": [sys.executable, str(CLIENTS / "pd_client.py")]}
+        py = [sys.executable, str(CLIENTS / "pd_client.py")]
+        clients = {"python": py, "python-poll": [*py, "--poll"]}
         exe = _compiled(folder)
         if exe is not None:
             clients = {"c": [str(exe)], **clients}

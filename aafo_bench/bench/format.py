@@ -71,8 +71,9 @@ def format_bench(b: dict) -> str:
             f"{pc['overhead_us_per_call']:.2f} us over the plug-in's own "
             f"{pc['plugin_own_us_per_call']:.2f} us   (target <= {pc['target_us']:g} us)"
         )
-    sw = b.get("sweep_efficiency")
-    if sw is not None:
+    for sw in (b.get("sweep_efficiency"), b.get("sweep_efficiency_gait")):
+        if sw is None:
+            continue
         for where in ("local", "dask"):
             e = sw[where]
             lines.append(
@@ -146,6 +147,8 @@ COMPARED = (
     ("Table 1 + Table 2 [s]", "tables_regen_s"),
     ("sweep efficiency, local processes", "sweep_efficiency.local.efficiency"),
     ("sweep efficiency, Dask", "sweep_efficiency.dask.efficiency"),
+    ("sweep efficiency, 4.4 s points, local", "sweep_efficiency_gait.local.efficiency"),
+    ("sweep efficiency, 4.4 s points, Dask", "sweep_efficiency_gait.dask.efficiency"),
     ("optimality gap, median", "optimality_gap.median"),
     ("external round trip median [us], C/TCP", "external.round_trip_us.c_tcp.median"),
     ("external round trip mean [us], C/TCP", "external.round_trip_us.c_tcp.mean"),

@@ -20,7 +20,7 @@ import numpy as np
 
 from aafo_bench.bench.external_cost import external_cost
 from aafo_bench.bench.plugin_cost import plugin_overhead
-from aafo_bench.bench.sweep_cost import sweep_efficiency
+from aafo_bench.bench.sweep_cost import GAIT_S, sweep_efficiency
 from aafo_bench.builtin.eso import build_eso
 from aafo_bench.builtin.mpc import build_mpc, prediction_dt
 from aafo_bench.loop.execute import run_many
@@ -307,5 +307,7 @@ def run_bench(quick: bool = False) -> dict:
     out["cosim_overhead_ratio"] = {k: v["ratio"] for k, v in out["cosim_overhead"].items()}
     out["tables_regen_s"] = None if quick else tables_regen()
     out["sweep_efficiency"] = sweep_efficiency(16 if quick else 64)
+    # the same with points of Table 1's length (4.4 s simulated): the fixed costs amortised
+    out["sweep_efficiency_gait"] = sweep_efficiency(8 if quick else 64, GAIT_S)
     out["external"] = external_cost(quick)  # two processes: unpinned
     return out

@@ -1,6 +1,7 @@
 """How well sweeps use their workers: parallel efficiency and the cost per point.
 
-A sweep of short runs (the PD+ESO gait scenario of Table 1, 0.5 s each, over 64 gains) runs once
+A sweep of short runs (the PD+ESO gait scenario of Table 1, 0.5 s each, over 64 gains; and
+again with Table 1's 4.4 s, where the fixed costs are amortised) runs once
 point by point in this process, which gives each point's own time, and then as a sweep
 on two workers: on the local process pool, and on a local Dask cluster (Dask's own
 ``LocalCluster``, one thread per worker process). The efficiency is the sum of the
@@ -25,6 +26,7 @@ WORKERS = 2
 TARGET_EFFICIENCY = 0.85
 TARGET_OVERHEAD_MS = 50.0
 BASE = "table1/pd_eso__gait.yaml"
+GAIT_S = 4.4  # a Table 1 run's simulated time [s]
 
 
 def sweep_points(n: int, duration_s: float) -> list[points.Point]:

@@ -29,7 +29,7 @@ from aafo_bench import registry
 from aafo_bench.api import NominalPlant, Observation
 from aafo_bench.external import protocol as p
 from aafo_bench.external.protocol import ExternalError, ProtocolError
-from aafo_bench.external.server import Address, ReplyTimeout, Session
+from aafo_bench.external.server import SPIN_S, Address, ReplyTimeout, Session
 from aafo_bench.scenario.types import Model, NonNegFloat, PosFloat
 
 KIND = "external"
@@ -204,7 +204,7 @@ class ExternalController:
         t0 = time.perf_counter()
         deadline = t0 + timeout
         self._send(obs, deadline)
-        got = self._session.read(deadline, self._max)
+        got = self._session.read(deadline, self._max, SPIN_S)
         if got is None:
             raise ReplyTimeout(
                 f"no reply from the client within {timeout:g} s (controller.reply_timeout_s)"

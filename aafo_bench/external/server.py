@@ -23,6 +23,13 @@ from aafo_bench.external.protocol import ExternalError, ProtocolError
 
 UNIX_PATH_MAX = 107  # sun_path holds 108 bytes with the NUL on Linux (104 on BSDs)
 GOODBYE_S = 0.5  # how long close() waits for the client to close its end after END [s]
+# In lock-step the bench polls for a reply this long before it sleeps in select [s]. A reply
+# that comes within it is seen at once; a sleeping process is woken only after the
+# scheduler's (on a virtual machine: the hypervisor's) wake-up latency, measured at 50-80 us
+# on this project's VM against 4 us polling. Lock-step's simulated time waits for the reply
+# anyway; this bounds the CPU it burns per tick. Realtime mode does not poll: on this VM a
+# busy core made the pacing miss deadlines (13 of 2001 at 1 kHz, against 0 sleeping).
+SPIN_S = 1e-3
 
 
 class ClientLost(ExternalError):
@@ -252,8 +259,12 @@ class Session:
                 raise ClientLost(f"the connection to the client broke ({_why(exc)})") from None
             view = view[n:]
 
-    def read(self, deadline: float, max_length: int) -> tuple[int, bytes] | None:
+    def read(
+        self, deadline: float, max_length: int, spin_s: float = 0.0
+    ) -> tuple[int, bytes] | None:
         """The next whole frame ``(type, bytes)``, or None if none is complete at ``deadline``.
+
+        ``spin_s`` [s]: poll for it this long before sleeping (lock-step: ``SPIN_S``).
 
         Bytes already here are always looked at, even past the deadline. A second client
         that connects meanwhile is refused.
@@ -264,6 +275,7 @@ class Session:
         """
         buf, conn = self._buf, self._conn
         watch = [conn, self._listener]
+        spin_until = time.perf_counter() + spin_s
         while True:
             if len(buf) >= 8:
                 kind, length = p.HEADER.unpack_from(buf)
@@ -276,8 +288,9 @@ class Session:
                     frame = bytes(buf[:length])
                     del buf[:length]
                     return kind, frame
-            left = deadline - time.perf_counter()
-            ready, _, _ = select.select(watch, [], [], max(left, 0.0))
+            now = time.perf_counter()
+            left = deadline - now
+            ready, _, _ = select.select(watch, [], [], 0.0 if now < spin_until else max(left, 0.0))
             if self._listener in ready:
                 self._refuse()
             if conn not in ready:

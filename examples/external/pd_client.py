@@ -65,10 +65,19 @@ def connect(address: str, wait_s: float) -> socket.socket:
         return sock
 
 
+POLL = False  # --poll: spin on the socket instead of sleeping in recv
+
+
 def recv_exact(sock: socket.socket, n: int) -> bytes:
     buf = bytearray()
     while len(buf) < n:
-        chunk = sock.recv(n - len(buf))
+        if POLL:  # a sleeping process wakes only after the OS's (a VM's) wake-up latency
+            try:
+                chunk = sock.recv(n - len(buf), socket.MSG_DONTWAIT)
+            except BlockingIOError:
+                continue
+        else:
+            chunk = sock.recv(n - len(buf))
         if not chunk:
             raise ConnectionError("the bench closed the connection")
         buf += chunk
@@ -139,7 +148,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="sessions to serve, one per run, then exit (0: forever)")  # fmt: skip
     ap.add_argument("--wait", type=float, default=60.0,
                     help="how long to keep retrying to connect [s]")  # fmt: skip
+    ap.add_argument("--poll", action="store_true",
+                    help="wait for each observation by polling the socket (one busy core) "
+                         "rather than sleeping: a lower round trip")  # fmt: skip
     args = ap.parse_args(argv)
+    global POLL
+    POLL = args.poll
     served = 0
     while args.sessions == 0 or served < args.sessions:
         with connect(args.address, args.wait) as sock:
