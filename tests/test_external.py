@@ -126,10 +126,12 @@ def assert_bit_identical(samples: dict, ref_samples: dict, n: int | None = None)
         assert a.shape == b.shape and a.tobytes() == b.tobytes(), key
 
 
-def test_the_paper_pd_over_tcp_is_bit_identical_to_the_in_process_pd(tmp_path, procs, tcp):
-    """pd_external.yaml against Table 1's PD+ESO cell: the bench first, then the client."""
+@pytest.mark.parametrize("wait", [[], ["--poll"]], ids=["sleeping", "polling"])
+def test_the_paper_pd_over_tcp_is_bit_identical_to_the_in_process_pd(tmp_path, procs, tcp, wait):
+    """pd_external.yaml against Table 1's PD+ESO cell: the bench first, then the client
+    (which sleeps in recv, or polls its socket)."""
     b = bench(procs, tmp_path / "out", "--set", f"controller.address={tcp}")
-    c = procs(sys.executable, PD_CLIENT, "--address", tcp)
+    c = procs(sys.executable, PD_CLIENT, "--address", tcp, *wait)
     rc, _, err = finish(b)
     assert rc == 0, err
     crc, _, cerr = finish(c)
