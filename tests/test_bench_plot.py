@@ -39,6 +39,32 @@ def test_the_figure_shows_the_measurements_beside_the_papers_figures():
     assert any(float(line.get_xdata()[0]) == 1.3 for line in ax_over.get_lines())
 
 
+def test_sweeps_and_external_round_trips_get_panels_of_their_own():
+    sw = {"points": 64, "workers": 2, "run_s_each_mean": 0.035, "target_efficiency": 0.85,
+          "local": {"efficiency": 0.8}, "dask": {"efficiency": 0.7}}  # fmt: skip
+    gait = {**sw, "run_s_each_mean": 0.27, "local": {"efficiency": 0.93},
+            "dask": {"efficiency": 0.86}}  # fmt: skip
+    trips = {
+        "c_tcp": {"median": 57.0, "p99": 150.0},
+        "python-poll_unix": {"median": 11.0, "p99": 33.0},
+    }
+    b = {**_bench(), "sweep_efficiency": sw, "sweep_efficiency_gait": gait,
+         "external": {"round_trip_us": trips, "target_round_trip_us": 50.0}}  # fmt: skip
+    axes = bench_figure(b).axes
+    assert len(axes) == 5
+    ax_sweep, ax_ext = axes[3], axes[4]
+    assert [p.get_width() for p in ax_sweep.patches] == [0.8, 0.7, 0.93, 0.86]
+    labels = [t.get_text() for t in ax_sweep.get_yticklabels()]
+    assert labels == ["local, 64 x 35 ms", "dask, 64 x 35 ms", "local, 64 x 270 ms",
+                      "dask, 64 x 270 ms"]  # fmt: skip
+    assert any(float(line.get_xdata()[0]) == 0.85 for line in ax_sweep.get_lines())
+    assert [p.get_width() for p in ax_ext.patches] == [57.0, 11.0]
+    p99 = next(line for line in ax_ext.get_lines() if line.get_label() == "p99")
+    assert list(p99.get_xdata()) == [150.0, 33.0]
+    assert any(float(line.get_xdata()[0]) == 50.0 for line in ax_ext.get_lines())
+    assert len(bench_figure(_bench()).axes) == 3  # not measured: no empty panels
+
+
 def test_the_figure_is_written_as_a_png(tmp_path):
     path = tmp_path / "sub" / "bench.png"
     write_bench_figure(path, _bench())

@@ -2,7 +2,10 @@
 
 Three panels: the MPC's per-solve time beside the paper's C++ mean and maximum and the
 targets; the distribution of the paper solver's optimality gap; and the co-simulation
-overhead of each measured scenario against the 1.3x target.
+overhead of each measured scenario against the 1.3x target. When the bench measured them,
+two more: the sweeps' parallel efficiency (local processes and Dask, short points and
+Table 1-length ones) against its target, and the external controller's lock-step round
+trip per client (median, and p99 as a tick) against its target.
 """
 
 from __future__ import annotations
@@ -18,8 +21,12 @@ def bench_figure(b: dict):
     """The figure (a ``matplotlib.figure.Figure``, no pyplot state) of a ``run_bench`` result."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(8.0, 9.0), dpi=100, layout="constrained")
-    ax_mpc, ax_gap, ax_over = fig.subplots(3, 1)
+    sweeps = [sw for sw in (b.get("sweep_efficiency"), b.get("sweep_efficiency_gait")) if sw]
+    trips = (b.get("external") or {}).get("round_trip_us") or {}
+    extra = bool(sweeps) + bool(trips)
+    fig = Figure(figsize=(8.0, 9.0 + 2.8 * extra), dpi=100, layout="constrained")
+    axes = list(fig.subplots(3 + extra, 1))
+    ax_mpc, ax_gap, ax_over = axes[:3]
     paper = b["paper_us"]["mpc"]
 
     us = np.asarray(b["mpc_solve_us"]["per_stage_us"], dtype=float)
@@ -40,8 +47,9 @@ def bench_figure(b: dict):
     ax_mpc.set_yscale("log")
     ax_mpc.set_ylim(bottom=0.8)  # a single slow call stays visible
     ax_mpc.set_title(
-        f"MPC over {us.size} Table 1 stages: every call mean {every.mean():.1f} us, max "
-        f"{every.max():.1f} us; per stage fastest max {us.max():.1f} us"
+        f"MPC over {us.size} Table 1 stages: every call mean {every.mean():.1f} us, "
+        f"max {every.max():.1f} us;\nper stage the fastest, max {us.max():.1f} us",
+        fontsize=10,
     )
     ax_mpc.legend(fontsize=7)
 
@@ -63,7 +71,38 @@ def bench_figure(b: dict):
     ax_over.set_xlabel("co-simulation wall time / bare MuJoCo stepping [-]")
     ax_over.set_title("Co-simulation overhead")
     ax_over.legend(fontsize=7)
+    rest = axes[3:]
+    if sweeps:
+        _sweeps(rest.pop(0), sweeps)
+    if trips:
+        _trips(rest.pop(0), trips, b["external"]["target_round_trip_us"])
     return fig
+
+
+def _sweeps(ax, sweeps: list[dict]) -> None:
+    labels, values = [], []
+    for sw in sweeps:
+        for where in ("local", "dask"):
+            labels.append(f"{where}, {sw['points']} x {sw['run_s_each_mean'] * 1e3:.0f} ms")
+            values.append(sw[where]["efficiency"])
+    ax.barh(labels, values, color="C4")
+    ax.axvline(sweeps[0]["target_efficiency"], color="k", linestyle="--", linewidth=1.0,
+               label="target")  # fmt: skip
+    ax.set_xlim(0.0, 1.0)
+    ax.set_xlabel(f"parallel efficiency on {sweeps[0]['workers']} workers [-]")
+    ax.set_title("Sweeps: sum of the points' own times / (workers x wall time)")
+    ax.legend(fontsize=7)
+
+
+def _trips(ax, trips: dict, target_us: float) -> None:
+    names = list(trips)
+    med = [trips[k]["median"] for k in names]
+    ax.barh(names, med, color="C5", label="median")
+    ax.plot([trips[k]["p99"] for k in names], names, "k|", markersize=12, label="p99")
+    ax.axvline(target_us, color="k", linestyle="--", linewidth=1.0, label="target")
+    ax.set_xlabel("lock-step round trip per tick, localhost [us]")
+    ax.set_title("External controller (client / socket)")
+    ax.legend(fontsize=7)
 
 
 def write_bench_figure(path: Path, b: dict) -> None:
