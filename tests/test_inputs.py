@@ -180,3 +180,22 @@ def test_a_run_that_never_settles_has_a_null_settling_time_and_check_fails_it(tm
     m = json.loads((tmp_path / "o" / "slow" / "metrics.json").read_text())
     assert m["settling_time_s"] is None
     assert "FAIL" in res.stdout
+
+
+def test_dotted_keys_are_the_inverse_of_overrides():
+    """Every leaf of a scenario under the dotted key ``--set`` takes: setting each one on an
+    empty mapping rebuilds the scenario (compare, report and the sweep report read keys so)."""
+    import json
+
+    from aafo_bench.scenario.loader import apply_overrides, dotted, load_scenario
+    from aafo_bench.scenario.models import validate
+    from tests.conftest import SCENARIOS
+
+    data = load_scenario(SCENARIOS / "table2" / "mpc_eso__heavy.yaml").model_dump(mode="json")
+    flat = dotted(data)
+    assert flat["plant.motor.current_limit_a"] == data["plant"]["motor"]["current_limit_a"]
+    assert all("." in k or not isinstance(data[k], dict) for k in flat)
+    rebuilt = apply_overrides({}, [f"{k}={json.dumps(v)}" for k, v in flat.items()])
+    # (YAML 1.1 reads 1e-07 as text; the model reads the text as the number)
+    assert validate(rebuilt).model_dump(mode="json") == data
+    assert dotted(3.0, "a.") == {"a": 3.0}

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from aafo_bench.outputs.report import load_run
+from aafo_bench.scenario.loader import dotted
 
 PANELS = (  # (signal, label, unit scale, y label); a panel is drawn if a run has the signal
     ("angle", "ankle angle", 1.0, "angle [rad]"),
@@ -30,18 +31,9 @@ METRICS = ("status", "rmse_rad", "max_abs_error_rad", "mean_abs_torque_nm", "pea
            "rise_time_s", "settling_time_s", "overshoot_rad")  # fmt: skip
 
 
-def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
-    if not isinstance(d, dict):
-        return {prefix[:-1]: d}
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        out.update(_flat(v, f"{prefix}{k}."))
-    return out
-
-
 def labels(scenarios: list[dict], folders: list[Path]) -> list[str]:
     """A legend per run: the scenario keys whose values differ between the runs."""
-    flats = [_flat({k: v for k, v in s.items() if k not in ("name", "description")})
+    flats = [dotted({k: v for k, v in s.items() if k not in ("name", "description")})
              for s in scenarios]  # fmt: skip
     keys = sorted({k for f in flats for k in f})
     differ = [k for k in keys if len({json.dumps(f.get(k), sort_keys=True) for f in flats}) > 1]

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from aafo_bench.outputs.run_files import read_metrics, read_samples
-from aafo_bench.scenario.loader import InputError
+from aafo_bench.scenario.loader import InputError, dotted
 
 FIGSIZE_IN = (8.0, 10.0)
 DPI = 100
@@ -182,16 +182,6 @@ def table_scenarios(table: str) -> frozenset[str]:
     return frozenset(shipped_files(table))
 
 
-def _flat(d: dict, prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def not_as_shipped(run: Path, metrics: dict, table: str) -> dict[str, tuple[Any, Any]]:
     """How the run in folder ``run``, one of ``table``'s, was not run with its shipped
     scenario as it now reads: each differing key of its scenario.json, with (its value,
@@ -200,12 +190,12 @@ def not_as_shipped(run: Path, metrics: dict, table: str) -> dict[str, tuple[Any,
     from aafo_bench.scenario.loader import load_scenario
 
     path = shipped_files(table)[metrics["scenario"]]
-    shipped = _flat(load_scenario(path).model_dump(mode="json"))
+    shipped = dotted(load_scenario(path).model_dump(mode="json"))
     try:
         ran = read_json(run / "scenario.json")
     except InputError:
         return {"scenario.json": ("unreadable", "a scenario")}
-    ran = _flat(ran) if isinstance(ran, dict) else {}
+    ran = dotted(ran) if isinstance(ran, dict) else {}
     keys = sorted(k for k in set(shipped) | set(ran) if shipped.get(k) != ran.get(k))
     return {k: (ran.get(k), shipped.get(k)) for k in keys}
 

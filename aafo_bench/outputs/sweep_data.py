@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from aafo_bench.outputs.run_files import read_json
-from aafo_bench.scenario.loader import InputError
+from aafo_bench.scenario.loader import InputError, dotted
 from aafo_bench.text import cut, safe, short
 
 MANIFEST, TABLE = "sweep.json", "sweep.csv"
@@ -183,15 +183,6 @@ def _table(folder: Path, points: list[SweepPoint]) -> tuple[list[str], list[str]
     return header, [c for c, is_number in numeric.items() if is_number]
 
 
-def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
-    if not isinstance(d, dict):
-        return {prefix[:-1]: d}
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        out.update(_flat(v, f"{prefix}{k}."))
-    return out
-
-
 def _differ(dicts: list[dict[str, Any]], named: bool, limit: int = 3) -> list[str]:
     """Per dict, the values (``key=value`` when ``named``) of the keys whose values differ
     between them (at most ``limit`` keys, the rest counted)."""
@@ -223,7 +214,7 @@ def base_labels(sweep: Sweep) -> dict[str, str]:
                 continue
             if isinstance(m, dict) and isinstance(s, dict):
                 metrics[base] = {k: m.get(k) for k in LABEL_METRICS}
-                scenarios[base] = {k: v for k, v in _flat(s).items() if k not in skip}
+                scenarios[base] = {k: v for k, v in dotted(s).items() if k not in skip}
                 break
     labels = {b: Path(b).stem for b in bases}
     if len(metrics) == len(bases):

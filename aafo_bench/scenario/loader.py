@@ -173,6 +173,18 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return out
 
 
+def dotted(data: Any, prefix: str = "") -> dict[str, Any]:
+    """A nested mapping as ``{dotted key: leaf value}``, the keys ``--set`` takes (the
+    inverse of ``apply_overrides``); a value that is not a mapping is itself, under
+    ``prefix`` without its final dot."""
+    if not isinstance(data, dict):
+        return {prefix[:-1]: data}
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        out.update(dotted(v, f"{prefix}{k}."))
+    return out
+
+
 def _format_loc(loc: tuple) -> str:
     tags = union_tags()
     parts: list[str] = []
