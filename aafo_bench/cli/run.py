@@ -191,6 +191,40 @@ def _docs_options(args) -> tuple[dict, dict]:
     return into, check
 
 
+def _results(args, scenarios, sources, recorder) -> list[dict]:
+    """The scenarios' metrics: read from ``--from-runs``, or run (into ``--out``)."""
+    from aafo_bench.outputs import doc_tables
+
+    if args.from_runs is not None:
+        return doc_tables.runs_from(args.from_runs, scenarios)
+    return run_all(args, scenarios, sources, args.out, sys.stderr, recorder)
+
+
+def _docs(args, results: list[dict], fresh: dict, into: dict, check: dict) -> int:
+    """Rewrite the ``--markdown-into`` regions with ``fresh`` (unless a run failed) and
+    compare the ``--check-markdown`` ones with it; the command's exit code."""
+    from aafo_bench.outputs import doc_tables
+    from aafo_bench.outputs.files import write_text_atomic
+
+    failed = any_failed(results)
+    if into and failed:
+        sys.stderr.write("aafo-bench: --markdown-into: a run failed; the files are unchanged\n")
+    elif into:
+        for path, text in doc_tables.rewritten(into, fresh).items():
+            write_text_atomic(path, text)
+        if not args.quiet:
+            print(f"regenerated {args.table}'s regions in " + ", ".join(map(str, into)))
+    problems = doc_tables.differences(check, fresh, args.tolerance) if check else []
+    for line in problems:
+        print(f"differs: {line}")
+    if check and not problems and not args.quiet:
+        print(
+            f"{args.table}'s regions in {', '.join(map(str, check))} agree within "
+            f"{args.tolerance:g} relative per number"
+        )
+    return 1 if failed or problems else 0
+
+
 def cmd_reproduce(args, recorder=None) -> int:
     if args.table in STUDIES:
         return cmd_study(args, recorder)
@@ -212,10 +246,7 @@ def cmd_reproduce(args, recorder=None) -> int:
     into, check = _docs_options(args)
     check_outputs(args, scenarios)
     t0 = time.perf_counter()
-    if args.from_runs is not None:
-        results = doc_tables.runs_from(args.from_runs, scenarios)
-    else:
-        results = run_all(args, scenarios, sources, args.out, sys.stderr, recorder)
+    results = _results(args, scenarios, sources, recorder)
     table_rows = rows(args.table, results)
     t_rows = timing_rows(results)
     mpc = {
@@ -238,24 +269,8 @@ def cmd_reproduce(args, recorder=None) -> int:
     if args.markdown is not None:
         timing = timing_markdown(t_rows, mpc) if t_rows else ""
         write_text_atomic(args.markdown, doc_tables.full_markdown(args.table, results, timing))
-    failed = any_failed(results)
     fresh = doc_tables.regions(args.table, results, args.tolerance)
-    if into and failed:
-        sys.stderr.write("aafo-bench: --markdown-into: a run failed; the files are unchanged\n")
-    elif into:
-        for path, text in doc_tables.rewritten(into, fresh).items():
-            write_text_atomic(path, text)
-        if not args.quiet:
-            print(f"regenerated {args.table}'s regions in " + ", ".join(map(str, into)))
-    problems = doc_tables.differences(check, fresh, args.tolerance) if check else []
-    for line in problems:
-        print(f"differs: {line}")
-    if check and not problems and not args.quiet:
-        print(
-            f"{args.table}'s regions in {', '.join(map(str, check))} agree within "
-            f"{args.tolerance:g} relative per number"
-        )
-    return 1 if failed or problems else 0
+    return _docs(args, results, fresh, into, check)
 
 
 def cmd_study(args, recorder=None) -> int:
@@ -263,7 +278,6 @@ def cmd_study(args, recorder=None) -> int:
     --markdown-into / --check-markdown, its region ``<!-- reproduce NAME -->`` in the docs."""
     import importlib
 
-    from aafo_bench.outputs import doc_tables
     from aafo_bench.outputs.doc_regions import render
     from aafo_bench.outputs.files import write_json_atomic, write_text_atomic
     from aafo_bench.resources import scenarios_dir
@@ -277,10 +291,7 @@ def cmd_study(args, recorder=None) -> int:
     scenarios = study.scenarios(folder, args.overrides)
     check_outputs(args, scenarios)
     t0 = time.perf_counter()
-    if args.from_runs is not None:
-        results = doc_tables.runs_from(args.from_runs, scenarios)
-    else:
-        results = run_all(args, scenarios, None, args.out, sys.stderr, recorder)
+    results = _results(args, scenarios, None, recorder)
     tables = study.rows(results)
     lines = study.report(tables)
     text = render(lines) + "\n"
@@ -293,17 +304,7 @@ def cmd_study(args, recorder=None) -> int:
         write_text_atomic(args.markdown, text)
     if args.figure is not None:
         study.figure(tables, args.figure)
-    failed = any_failed(results)
-    fresh = {args.table: lines}
-    if into and failed:
-        sys.stderr.write("aafo-bench: --markdown-into: a run failed; the files are unchanged\n")
-    elif into:
-        for path, new in doc_tables.rewritten(into, fresh).items():
-            write_text_atomic(path, new)
-    problems = doc_tables.differences(check, fresh, args.tolerance) if check else []
-    for line in problems:
-        print(f"differs: {line}")
-    return 1 if failed or problems else 0
+    return _docs(args, results, {args.table: lines}, into, check)
 
 
 def cmd_check(args, recorder=None) -> int:
