@@ -86,3 +86,25 @@ def test_markdown_lays_the_results_out_as_the_readmes_speed_section():
     assert "| 1.31 | 1.96 | 3.90 | 9.62 | 0.5 % |" in lines
     assert "| gap | 1-1.01 | 1.01-10 | > 10 |" in lines and "| stages | 2 | 439 | 0 |" in lines
     assert "regenerate" not in text  # not measured
+
+
+def test_markdown_has_the_sweeps_and_the_external_round_trips_when_measured():
+    from aafo_bench.bench.format import _markdown_external, _markdown_sweeps
+
+    sw = {"points": 64, "workers": 2, "duration_s": 0.5, "run_s_each_mean": 0.035,
+          "target_efficiency": 0.85, "target_overhead_ms": 50.0,
+          "local": {"efficiency": 0.801, "overhead_ms_per_point": 8.42},
+          "dask": {"efficiency": 0.65, "overhead_ms_per_point": 19.1}}  # fmt: skip
+    lines = _markdown_sweeps({"sweep_efficiency": sw})
+    row = "| 0.5 s simulated (35 ms each) | 0.80, 8.4 ms per point | 0.65, 19.1 ms per point |"
+    assert row in lines
+    assert _markdown_sweeps({}) == [] and _markdown_external(None) == []
+    ext = {"target_round_trip_us": 50.0, "target_realtime_factor": 10.0,
+           "round_trip_us": {"python-poll_unix": {"median": 11.3, "mean": 12.5, "p99": 32.1}},
+           "realtime_factor_100hz": {"client": "c", "sim_s": 4.4, "wall_s": 0.25, "factor": 17.6},
+           "realtime": {"rate_hz": 1000.0, "jitter_us_std": 70.2, "jitter_us_max": 1604.0,
+                        "deadline_misses": 0, "ticks": 2001}}  # fmt: skip
+    lines = _markdown_external(ext)
+    assert "| python-poll / unix | 11.3 | 12.5 | 32.1 |" in lines
+    assert lines[-1].startswith("A 100 Hz external PD (c client): 4.4 s simulated in 0.25 s")
+    assert _markdown_external({"skipped": "no clients"}) == []

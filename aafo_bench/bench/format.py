@@ -247,6 +247,7 @@ def format_markdown(b: dict) -> str:
             f"beyond the plug-in's own {pc['plugin_own_us_per_call']:.2g} us "
             f"({pc['rate_hz']:g} Hz; target {pc['target_us']:g} us).",
         ]
+    lines += _markdown_sweeps(b) + _markdown_external(b.get("external"))
     if b.get("tables_regen_s") is not None:
         lines += [
             "",
@@ -273,3 +274,58 @@ def format_markdown(b: dict) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _markdown_sweeps(b: dict) -> list[str]:
+    """The sweeps' parallel efficiency: a row per point length, local and Dask."""
+    sweeps = [sw for sw in (b.get("sweep_efficiency"), b.get("sweep_efficiency_gait")) if sw]
+    if not sweeps:
+        return []
+    sw0 = sweeps[0]
+    out = [
+        "",
+        f"Sweeps of {sw0['points']} points on {sw0['workers']} workers: parallel efficiency, "
+        f"and the time per point beyond the run (target {sw0['target_efficiency']:g}, "
+        f"<= {sw0['target_overhead_ms']:g} ms):",
+        "",
+        "| points | local processes | Dask (`LocalCluster`) |",
+        "|---|---|---|",
+    ]
+    for sw in sweeps:
+        cells = [
+            f"{sw[w]['efficiency']:.2f}, {sw[w]['overhead_ms_per_point']:.1f} ms per point"
+            for w in ("local", "dask")
+        ]
+        out.append(
+            f"| {sw['duration_s']:g} s simulated ({sw['run_s_each_mean'] * 1e3:.0f} ms each) | "
+            + " | ".join(cells)
+            + " |"
+        )
+    return out
+
+
+def _markdown_external(ext: dict | None) -> list[str]:
+    """The external controller's lock-step round trips, a row per client and socket."""
+    if not ext or "skipped" in ext:
+        return []
+    out = [
+        "",
+        "External controller, lock-step round trip per tick on localhost [us] (target "
+        f"{ext['target_round_trip_us']:g}):",
+        "",
+        "| client / socket | median | mean | p99 |",
+        "|---|---|---|---|",
+    ]
+    for k, v in ext["round_trip_us"].items():
+        out.append(f"| {k.replace('_', ' / ')} | {_g(v['median'])} | {_g(v['mean'])} | "
+                   f"{_g(v['p99'])} |")  # fmt: skip
+    f, r = ext["realtime_factor_100hz"], ext["realtime"]
+    out += [
+        "",
+        f"A 100 Hz external PD ({f['client']} client): {f['sim_s']:g} s simulated in "
+        f"{f['wall_s']:.2f} s, {f['factor']:.1f}x real time (target "
+        f"{ext['target_realtime_factor']:g}x); realtime mode at {r['rate_hz']:g} Hz: interval "
+        f"jitter {r['jitter_us_std']:.0f} us std, {r['jitter_us_max']:.0f} us at worst, "
+        f"{r['deadline_misses']} deadline misses in {r['ticks']} ticks.",
+    ]
+    return out
