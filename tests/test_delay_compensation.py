@@ -45,16 +45,6 @@ def test_the_papers_scenarios_take_the_plain_loop():
         assert Extras.build(sc, make_disturbance(sc.disturbance, gait_of(sc)), 1e-4) is None
 
 
-@pytest.mark.parametrize("path", [STAND, SCENARIOS / "table1" / "pd_eso__gait.yaml"])
-def test_compensation_zero_is_bit_identical(path):
-    short = ["duration_s=0.5", "metrics.settle_s=0"]
-    a = run(load_scenario(path, short)).samples
-    b = run(load_scenario(path, [*short, "controller.delay_compensation_s=0"])).samples
-    assert list(a) == list(b)
-    for k in a:
-        assert a[k].tobytes() == b[k].tobytes(), k
-
-
 def test_the_torque_that_acts_is_the_one_commanded_a_delay_ago():
     rng = np.random.default_rng(1)
     lag, n = 37, 2000

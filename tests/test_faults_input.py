@@ -301,3 +301,35 @@ def test_a_csv_series_with_a_long_header_is_echoed_short(tmp_path):
     err = rejected(r, "long.csv: row 1: the header must be 't_s,<value column>'", "...")
     assert len(err) < len(str(path)) + len(str(tmp_path)) + 300, err
     nothing_written(tmp_path / "o")
+
+
+# The command line's own combinations, refused before anything runs or is written.
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["reproduce", "delay", "--figure", "delay.txt"], "--figure delay.txt: must end in .png"),
+        (
+            ["reproduce", "delay", "--figure", "/proc/aafo-bench/d.png"],
+            "--figure /proc/aafo-bench/d.png",
+        ),
+        (
+            ["reproduce", "table1", "--from-runs", "runs", "--out", "runs"],
+            "--from-runs reads runs and --out writes them",
+        ),
+        (
+            ["reproduce", "table1", "--tolerance", "-1", "--check-markdown", "README.md"],
+            "--tolerance: must be a number >= 0",
+        ),
+        (
+            ["bench", "--scenario", str(TABLE1 / "pd__none.yaml"), "--plot", "b.png"],
+            "--plot, --compare and --markdown are for the paper's set",
+        ),
+    ],
+    ids=["figure-suffix", "figure-unwritable", "from-runs-and-out", "tolerance", "bench-plot"],
+)
+def test_option_combinations_that_cannot_work_are_exit_2(tmp_path, args, needle):
+    r = cli(*args, cwd=tmp_path)
+    rejected(r, needle)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # nothing written

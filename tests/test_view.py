@@ -61,6 +61,17 @@ def test_no_display_is_one_line_that_suggests_web(recorded, tmp_path):
     assert "no display" in r.stderr and f"aafo-bench view --web {recorded}" in r.stderr
 
 
+def test_a_viewer_that_fails_is_exit_1_with_its_status(recorded, tmp_path):
+    """A display named but not there: rerun's own viewer fails, the command says so, exit 1
+    (never the viewer's own status: the exit codes are the bench's contract)."""
+    if not sys.platform.startswith("linux"):
+        pytest.skip("an X display that is not there is a Linux case")
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
+    r = cli("view", recorded, cwd=tmp_path, env={**env, "DISPLAY": ":97"})
+    assert r.returncode == 1, r.stderr
+    assert "aafo-bench: the rerun viewer ended with status" in r.stderr
+
+
 def test_web_dry_run_names_its_ports(recorded, tmp_path):
     r = cli("view", recorded, "--web", "--port", "9123", "--grpc-port", "9124", "--dry-run",
             cwd=tmp_path)  # fmt: skip

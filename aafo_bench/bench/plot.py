@@ -107,10 +107,6 @@ def _trips(ax, trips: dict, target_us: float) -> None:
 
 def write_bench_figure(path: Path, b: dict) -> None:
     """Write the figure as a PNG, through a temporary file and a rename."""
-    import io
+    from aafo_bench.outputs.files import png, write_bytes_atomic
 
-    from aafo_bench.outputs.files import write_bytes_atomic
-
-    buf = io.BytesIO()
-    bench_figure(b).savefig(buf, format="png")
-    write_bytes_atomic(path, buf.getvalue())
+    write_bytes_atomic(path, png(bench_figure(b)))

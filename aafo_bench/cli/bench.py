@@ -104,6 +104,8 @@ def _measured(fn, *args, **kw):
         where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
         why = exc.strerror or str(exc)
         raise OutputError(safe(f"bench failed: cannot write{where}: {why}")) from None
+    except RuntimeError as exc:  # a measurement's own run failed (an external client's)
+        raise OutputError(safe(f"bench failed: {exc}")) from None
 
 
 def cmd_bench(args) -> int:

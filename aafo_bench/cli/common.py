@@ -196,7 +196,7 @@ def check_outputs(args, scenarios=None) -> None:
         raise InputError(f"--jobs: must be at least 1 (got {jobs})")
     out = getattr(args, "out", None)
     outputs = [(f"--out {out}", out, "folder")] if out is not None else []
-    for flag in ("json", "markdown", "junit", "plot"):
+    for flag in ("json", "markdown", "junit", "plot", "figure"):
         path = getattr(args, flag, None)
         if path is not None:
             outputs.append((f"--{flag} {path}", path, "file"))
@@ -265,3 +265,11 @@ def run_all(
 def any_failed(results: list[dict]) -> bool:
     """Whether a run failed (its metrics.json says so): the command then exits 1."""
     return any(m.get("status", "ok") != "ok" for m in results)
+
+
+def viewer_exit(code: int) -> int:
+    """The command's exit code for the viewer's: 0 when it ended well, else 1 (said)."""
+    if code == 0:
+        return 0
+    sys.stderr.write(f"aafo-bench: the rerun viewer ended with status {code}\n")
+    return 1

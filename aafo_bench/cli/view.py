@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from aafo_bench.cli.common import viewer_exit
 from aafo_bench.scenario.loader import InputError
 from aafo_bench.text import safe
 
@@ -132,7 +133,7 @@ def cmd_view(args) -> int:
         )  # fmt: skip
         return 1
     try:
-        return subprocess.call(cmd)
+        return viewer_exit(subprocess.call(cmd))
     except FileNotFoundError:
         sys.stderr.write(f"aafo-bench: error: cannot start the rerun viewer ({exe})\n")
         return 1

@@ -145,7 +145,9 @@ def serve(exe: str, files: list[Path], args) -> int:
                     f"{host} (both times), or tunnel: ssh -L {args.port}:localhost:{args.port} "
                     f"-L {args.grpc_port}:localhost:{args.grpc_port} HOST\n"
                 )
-            return proc.wait()
+            from aafo_bench.cli.common import viewer_exit
+
+            return viewer_exit(proc.wait())
         finally:
             if proc.poll() is None:
                 proc.terminate()

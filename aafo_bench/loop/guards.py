@@ -9,6 +9,7 @@ from aafo_bench.loop.failure import WarningWatch
 from aafo_bench.loop.stack import PluginError
 from aafo_bench.results import RunResult
 from aafo_bench.scenario.models import Scenario
+from aafo_bench.text import short
 
 
 def failed_tick(watch: WarningWatch, data, tick: int, k: int, dt: float) -> int:
@@ -41,15 +42,10 @@ def failed_to_start(sc: Scenario, failure: PluginError, model) -> RunResult:
 
 def bad_value(what: str, value, sc: Scenario, t: float) -> PluginError:
     return PluginError(
-        f"{what} returned {_short(value)} at t = {t:.6g} s in scenario {sc.name}: "
+        f"{what} returned {short(value)} at t = {t:.6g} s in scenario {sc.name}: "
         "expected a finite number [N m]",
         t,
     )
-
-
-def _short(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 100 else text[:97] + "..."
 
 
 def read_diagnostics(diagnostics, names, what: str, sc: Scenario, t: float) -> list[float]:
@@ -58,7 +54,7 @@ def read_diagnostics(diagnostics, names, what: str, sc: Scenario, t: float) -> l
         return [float(diagnostics[n]) for n in names]
     except (KeyError, TypeError, ValueError) as exc:
         raise PluginError(
-            f"{what}: diagnostics {_short(dict(diagnostics))} at t = {t:.6g} s in scenario "
+            f"{what}: diagnostics {short(dict(diagnostics))} at t = {t:.6g} s in scenario "
             f"{sc.name} do not hold a number for each of {', '.join(names)} ({exc!r})",
             t,
         ) from None

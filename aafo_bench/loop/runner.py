@@ -64,9 +64,12 @@ def run(sc: Scenario, progress=None) -> RunResult:
         return _run(sc, progress)
 
 
-def _schedule(sc: Scenario, plant, stack: Stack, ex: Extras | None) -> Schedule:
+def _schedule(
+    sc: Scenario, plant, stack: Stack, ex: Extras | None, compiled: bool = True
+) -> Schedule:
+    """The loop's schedule; ``compiled=False``: every event in Python (no kernels here)."""
     compiled_events: tuple[str, ...] = ()
-    if sc.plant.loop_backend == "numba":
+    if compiled and sc.plant.loop_backend == "numba":
         compiled_events = tuple(plant.compiled_events)
         observer = stack.observer
         if observer is None or not hasattr(observer, "kernel_params") or ex is not None:
@@ -187,7 +190,7 @@ def _run(sc: Scenario, progress) -> RunResult:
         )
         stretch = compiled.build(plant, spec)
         if stretch is None:  # no kernels here: the plain loop, with its own schedule
-            sched = Schedule.build(sc, observer is not None, plant.uses_disturbance_ticks, ())
+            sched = _schedule(sc, plant, stack, ex, compiled=False)
     failure = None
     pace0 = time.perf_counter()  # the wall clock at tick 0, for realtime pacing
     try:

@@ -9,7 +9,6 @@ blueprint that draws the runs of each quantity in one plot.
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 from pathlib import Path
 from typing import Any
@@ -159,13 +158,11 @@ def write_recording(path: Path, runs: list[dict]) -> None:
 
 def write(folders: list[Path], out: Path, record: bool = True) -> list[Path]:
     """``out/compare.png``, ``compare.md`` and (with ``record``) ``compare.rrd``."""
-    from aafo_bench.outputs.files import write_bytes_atomic, write_text_atomic
+    from aafo_bench.outputs.files import png, write_bytes_atomic, write_text_atomic
 
     runs = load(folders)
-    buf = io.BytesIO()
-    figure(runs).savefig(buf, format="png")
     written = [out / "compare.png", out / "compare.md"]
-    write_bytes_atomic(written[0], buf.getvalue())
+    write_bytes_atomic(written[0], png(figure(runs)))
     write_text_atomic(written[1], markdown(runs))
     if record:
         write_recording(out / "compare.rrd", runs)

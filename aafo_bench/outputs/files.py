@@ -109,6 +109,15 @@ def _write_atomic(path: Path, target: Path, write: Callable[[IO[bytes]], None]) 
         raise
 
 
+def png(fig, dpi: float | None = None) -> bytes:
+    """A matplotlib figure as PNG bytes (to write with ``write_bytes_atomic``)."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
 def write_bytes_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` (atomically for a regular file; see ``write_with``)."""
     write_with(path, lambda f: f.write(data))

@@ -126,11 +126,9 @@ def figure(metrics: dict[str, Any], samples: dict[str, np.ndarray]):
 
 def figure_png(metrics: dict, samples: dict) -> bytes:
     """A run (``load_run``'s metrics and samples) drawn as PNG bytes."""
-    import io
+    from aafo_bench.outputs.files import png
 
-    buf = io.BytesIO()
-    figure(metrics, samples).savefig(buf, format="png", dpi=DPI)
-    return buf.getvalue()
+    return png(figure(metrics, samples), DPI)
 
 
 def format_markdown(

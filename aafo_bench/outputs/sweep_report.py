@@ -16,7 +16,6 @@ so what a figure shows can be read back from it.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import re
@@ -324,10 +323,10 @@ def outputs(
 ) -> dict[Path, bytes]:
     """Every file of the sweep's report, drawn in memory: ``out/sweep_<metric>.png`` per
     metric and ``out/sweep.md``."""
+    from aafo_bench.outputs.files import png
+
     files: dict[Path, bytes] = {}
     for metric in metrics:
-        buf = io.BytesIO()
-        figure(sweep, metric, marks, title).savefig(buf, format="png", dpi=DPI)
-        files[out / file_name(metric)] = buf.getvalue()
+        files[out / file_name(metric)] = png(figure(sweep, metric, marks, title), DPI)
     files[out / SUMMARY] = markdown(sweep, metrics, title).encode("utf-8")
     return files

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from aafo_bench.scenario.loader import load_all, scenario_files
 from aafo_bench.scenario.models import Scenario
+from aafo_bench.studies.table import mrad, ratio, within
 
 FOLDER = "aan"
 TARGET_WORK_RATIO = 0.8
@@ -52,12 +53,9 @@ def rows(results: list[dict]) -> dict[str, list[dict]]:
                 row[f"{key}_full"], row[f"{key}_aan"] = full.get(key), aan.get(key)
         wf, wa, rf, ra = (row["device_work_share_full"], row["device_work_share_aan"],
                           row["rmse_rad_full"], row["rmse_rad_aan"])  # fmt: skip
-        row["work_ratio"] = wa / wf if wa is not None and wf else None
-        row["rmse_ratio"] = ra / rf if ra is not None and rf else None
-        row["met"] = (
-            row["work_ratio"] is not None
-            and row["work_ratio"] <= TARGET_WORK_RATIO
-            and row["rmse_ratio"] <= TARGET_RMSE_RATIO
+        row["work_ratio"], row["rmse_ratio"] = ratio(wa, wf), ratio(ra, rf)
+        row["met"] = within(
+            (row["work_ratio"], TARGET_WORK_RATIO), (row["rmse_ratio"], TARGET_RMSE_RATIO)
         )
         out.append(row)
         for part, metrics in (("full", full), ("aan", aan)):
@@ -85,8 +83,8 @@ def report(tables: dict[str, list[dict]]) -> list:
             ("device work share full", lambda r: r["device_work_share_full"], ".3f"),
             ("device work share AAN", lambda r: r["device_work_share_aan"], ".3f"),
             ("work share AAN / full", lambda r: r["work_ratio"], ".2f"),
-            ("RMSE full [mrad]", lambda r: _m(r["rmse_rad_full"]), ".1f"),
-            ("RMSE AAN [mrad]", lambda r: _m(r["rmse_rad_aan"]), ".1f"),
+            ("RMSE full [mrad]", lambda r: mrad(r["rmse_rad_full"]), ".1f"),
+            ("RMSE AAN [mrad]", lambda r: mrad(r["rmse_rad_aan"]), ".1f"),
             ("RMSE AAN / full", lambda r: r["rmse_ratio"], ".2f"),
             ("time over band full", lambda r: r["error_over_band_fraction_full"], ".2f"),
             ("time over band AAN", lambda r: r["error_over_band_fraction_aan"], ".2f"),
@@ -100,16 +98,11 @@ def report(tables: dict[str, list[dict]]) -> list:
     return [*heading("#### Assist-as-needed against full compensation"), *table]
 
 
-def _m(x: float | None) -> float | None:
-    return None if x is None else x * 1e3
-
-
 def figure(tables: dict[str, list[dict]], path: Path) -> None:
     """Per stride: the share, the wearer's effort, the device's work share and the error."""
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from aafo_bench.outputs.files import png, write_bytes_atomic
 
     names = [r["pair"] for r in tables["pairs"]]
     panels = (
@@ -118,8 +111,8 @@ def figure(tables: dict[str, list[dict]], path: Path) -> None:
         ("device_work_share", "device work share [-]"),
         ("rmse_rad", "RMS error [mrad]"),
     )
-    fig, axes = plt.subplots(len(panels), len(names), figsize=(4.2 * len(names), 9),
-                             sharex="col", squeeze=False)  # fmt: skip
+    fig = Figure(figsize=(4.2 * len(names), 9))
+    axes = fig.subplots(len(panels), len(names), sharex="col", squeeze=False)
     for j, name in enumerate(names):
         for part, style in (("full", "--o"), ("aan", "-s")):
             rs = [r for r in tables["strides"] if r["pair"] == name and r["run"] == part]
@@ -137,5 +130,4 @@ def figure(tables: dict[str, list[dict]], path: Path) -> None:
     axes[0][0].legend(fontsize=8)
     fig.suptitle("Assist-as-needed: per stride, full compensation against AAN")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    write_bytes_atomic(path, png(fig, 110))

@@ -16,6 +16,7 @@ from typing import Any
 
 from aafo_bench.scenario.loader import load_scenario
 from aafo_bench.scenario.models import Scenario
+from aafo_bench.studies.table import mrad, ratio, within
 
 CONTROLLERS = {"mpc_eso": "MPC+ESO", "pd_eso": "PD+ESO"}
 SPRINGS = ("none", "light", "medium", "heavy")
@@ -69,10 +70,6 @@ def scenarios(folder: Path, overrides: list[str] | None = None) -> list[Scenario
     return out
 
 
-def _ratio(a: float | None, b: float | None) -> float | None:
-    return a / b if a is not None and b else None
-
-
 def rows(results: list[dict]) -> dict[str, list[dict]]:
     """The study's tables from the runs' metrics: ``grid``, ``variants``, ``mismatch``."""
     m = {r["scenario"]: r for r in results if r}
@@ -92,16 +89,15 @@ def rows(results: list[dict]) -> dict[str, list[dict]]:
                 "current_off_a": get(off, "mean_abs_current_a"),
                 "current_on_a": get(on, "mean_abs_current_a"),
             }
-            row["rmse_ratio"] = _ratio(row["rmse_on_rad"], row["rmse_off_rad"])
-            row["current_ratio"] = _ratio(row["current_on_a"], row["current_off_a"])
+            row["rmse_ratio"] = ratio(row["rmse_on_rad"], row["rmse_off_rad"])
+            row["current_ratio"] = ratio(row["current_on_a"], row["current_off_a"])
             if c == "mpc_eso" and s in BAR:
                 row["target"] = (
                     f"<= {TARGET_RMSE_RATIO} x RMSE at <= {TARGET_CURRENT_RATIO} x current"
                 )
-                row["met"] = (
-                    row["rmse_ratio"] is not None
-                    and row["rmse_ratio"] <= TARGET_RMSE_RATIO
-                    and row["current_ratio"] <= TARGET_CURRENT_RATIO
+                row["met"] = within(
+                    (row["rmse_ratio"], TARGET_RMSE_RATIO),
+                    (row["current_ratio"], TARGET_CURRENT_RATIO),
                 )
                 row["bar"] = BAR[s]
             grid.append(row)
@@ -111,8 +107,8 @@ def rows(results: list[dict]) -> dict[str, list[dict]]:
                 name = f"{c}__{s}__comp_{v}"
                 variants.append({
                     "controller": label, "springs": s, "predictor": v, "what": what,
-                    "rmse_ratio": _ratio(get(name, "rmse_rad"), row["rmse_off_rad"]),
-                    "current_ratio": _ratio(get(name, "mean_abs_current_a"), row["current_off_a"]),
+                    "rmse_ratio": ratio(get(name, "rmse_rad"), row["rmse_off_rad"]),
+                    "current_ratio": ratio(get(name, "mean_abs_current_a"), row["current_off_a"]),
                 })  # fmt: skip
             for d in TRUE_DELAYS_S:
                 ms = round(d * 1000)
@@ -122,7 +118,7 @@ def rows(results: list[dict]) -> dict[str, list[dict]]:
                 mismatch.append({
                     "controller": label, "springs": s, "true_delay_s": d,
                     "compensated_s": COMPENSATED_S, "rmse_on_rad": r_on, "rmse_off_rad": r_off,
-                    "ratio_to_uncompensated_at_90ms": _ratio(r_on, row["rmse_off_rad"]),
+                    "ratio_to_uncompensated_at_90ms": ratio(r_on, row["rmse_off_rad"]),
                     "stable": r_on is not None and row["rmse_off_rad"] is not None
                     and r_on < row["rmse_off_rad"],
                 })  # fmt: skip
@@ -130,7 +126,7 @@ def rows(results: list[dict]) -> dict[str, list[dict]]:
 
 
 def _mrad(key: str):
-    return lambda r: None if r.get(key) is None else r[key] * 1e3
+    return lambda r: mrad(r.get(key))
 
 
 def report(tables: dict[str, list[dict]]) -> list:
@@ -187,12 +183,12 @@ def report(tables: dict[str, list[dict]]) -> list:
 
 def figure(tables: dict[str, list[dict]], path: Path) -> None:
     """RMSE against the true delay, compensated at 90 ms and not, per controller/springs."""
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from aafo_bench.outputs.files import png, write_bytes_atomic
 
-    fig, axes = plt.subplots(1, len(MISMATCH_SPRINGS), figsize=(10, 4), sharey=True)
+    fig = Figure(figsize=(10, 4))
+    axes = fig.subplots(1, len(MISMATCH_SPRINGS), sharey=True)
     for ax, springs in zip(axes, MISMATCH_SPRINGS, strict=True):
         for label, color in zip(CONTROLLERS.values(), ("C0", "C1"), strict=True):
             rs = [
@@ -213,5 +209,4 @@ def figure(tables: dict[str, list[dict]], path: Path) -> None:
     axes[0].legend(fontsize=8)
     fig.suptitle("Delay compensation on the stand: RMSE against the true delay")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    write_bytes_atomic(path, png(fig, 120))

@@ -9,6 +9,21 @@ from typing import Any
 from aafo_bench.outputs.doc_regions import Line, Num
 
 
+def ratio(a: float | None, b: float | None) -> float | None:
+    """``a / b``, or None when either is missing (a failed run) or ``b`` is 0."""
+    return a / b if a is not None and b else None
+
+
+def mrad(x: float | None) -> float | None:
+    """Radians as 1e-3 rad, None kept."""
+    return None if x is None else x * 1e3
+
+
+def within(*pairs: tuple[float | None, float]) -> bool:
+    """Every ``(value, bound)`` has a value at most its bound (a missing value is not)."""
+    return all(v is not None and v <= bound for v, bound in pairs)
+
+
 def cell(value: Any, spec: str = ".3g") -> str | Num:
     """A cell: a number as a ``Num`` in ``spec``, a bool as yes/no, None as "-"."""
     if value is None:

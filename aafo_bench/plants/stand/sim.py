@@ -67,6 +67,8 @@ class StandSim:
         self._ref = inputs.reference if p.sea_kinematics_angle == "reference" else None
         self._dist = inputs.disturbance if inputs.disturbed else None
         self.uses_disturbance_ticks = self._dist is not None
+        if self._dist is not None:  # the compiled samples do not add the foot-bed torque
+            self.compiled_events = ()
         self.model = stand_spec(p, true, foot_torque=self._dist is not None).compile()
         self.data = mujoco.MjData(self.model)
         link_b, motor = p.link_b, p.motor
