@@ -3,9 +3,10 @@
 * The paper's solver makes an MPC run depend on rounding; the exact solver on the same
   loop does not, so the loop and the observer are not what amplifies.
 * The MPC scenarios average replicates, as many as one run's spread needs: a 1e-9 change
-  of a setting then moves Table 1's means by under 1 %, and Table 2's within three
-  standard errors of a difference of two means (``tools/rounding.py`` measures every cell
-  under six changes); PD+ESO runs do not move at all, with no replicates.
+  of a setting then moves Table 1's and Table 2's means by under 1 % (three standard errors
+  of a difference of two means stay under 1 % in every replicated cell;
+  ``tools/rounding.py`` measures every cell under six changes); PD+ESO runs do not move at
+  all, with no replicates.
 * Nothing that reaches a result goes through BLAS, whose kernel depends on the CPU, and the
   compiled kernels contain no fused multiply-add.
 """
@@ -87,18 +88,33 @@ def test_a_1e9_change_moves_no_replicated_table1_mean_by_1_percent(shipped):
     assert max(abs(v) for v in got.values()) < 0.01, got
 
 
-T2_MPC = [f"mpc_eso__{s}" for s in ("none", "light", "medium", "heavy")]
+T2_WIDEST = ["mpc_eso__none", "mpc_eso__heavy"]  # one run's sd 3.6-3.7 % (docs/table2.md)
 T2_METRICS = ("rmse_rad", "mean_abs_current_a")
 
 
-def test_a_1e9_change_moves_the_table2_mpc_eso_means_within_their_spread(shipped):
-    """The stand's MPC+ESO means move by no more than three standard errors of the
-    difference of two means (the docs' check tolerance, at least 1 %): another draw of the
-    same spread. One run's mean current spreads by 3-4 %, so a 1 % bound at three standard
-    errors would take 150-350 replicates per cell; the files average 64 (D20)."""
-    base = shipped("table2")
-    for (name, _, metric), v in moved(shipped, "table2", T2_MPC, CHANGES[:1], T2_METRICS).items():
-        assert abs(v) < max(0.01, three_standard_errors(base[name], metric)), (name, metric, v)
+def test_a_1e9_change_moves_no_replicated_table2_mean_by_1_percent(shipped):
+    """The stand's two widest MPC+ESO cells (their files average 288 replicates, sized so
+    that three standard errors of the difference of two means stay under 1 %), RMSE and
+    mean current, under a 1e-9 change of the observer. tools/rounding.py runs every cell
+    under six changes (D20's table)."""
+    got = moved(shipped, "table2", T2_WIDEST, CHANGES[:1], T2_METRICS)
+    assert max(abs(v) for v in got.values()) < 0.01, got
+
+
+@pytest.mark.parametrize("table", ["table1", "table2"])
+def test_every_replicated_cell_has_enough_replicates_for_1_percent(shipped, table):
+    """The sizing rule of the shipped files (D20): with each cell's own spread as the
+    shipped run measured it, three standard errors of the difference of two means,
+    ``3 sqrt(2) sd / sqrt(n)``, stay under 1 % for every reported metric."""
+    metrics = ("rmse_rad",) if table == "table1" else T2_METRICS
+    wide = {}
+    for name, m in shipped(table).items():
+        count = (m.get("replicates") or {}).get("count", 1)
+        for metric in metrics if count > 1 else ():
+            se3 = three_standard_errors(m, metric)
+            if se3 is None or se3 >= 0.01:
+                wide[(name, metric)] = (count, se3)
+    assert not wide, wide
 
 
 def test_replicates_multiply_the_setting_and_average_against_statistics():
@@ -218,7 +234,7 @@ def test_the_rounding_tool_takes_the_replicated_cells_and_counts_the_comparisons
     replicated ones, and its summary counts every comparison against 1 %."""
     tool = _rounding_tool()
     names = {f.stem for f in tool.replicated("table2")}
-    assert names == set(T2_MPC)
+    assert names == {f"mpc_eso__{s}" for s in ("none", "light", "medium", "heavy")}
     assert {f.stem for f in tool.replicated("table1")} == {f.stem for f in T1.glob("mpc*.yaml")}
     rows = [
         {"cell": "MPC+ESO / none", "metric": "rmse_rad", "count": 8, "sd": 0.02,

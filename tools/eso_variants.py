@@ -8,7 +8,8 @@ Each variant is `aafo-bench reproduce table1 --set ...` on the shipped scenarios
 goes between `<!-- reproduce eso variants -->` and `<!-- /reproduce eso variants -->` and
 nothing else of the file changes. `--check` holds every documented number to the fresh one
 as `reproduce --check-markdown` does (1 % relative beyond the printed rounding; exit 1 when
-one is off). CI does not run it: it is four times Table 1's runs.
+one is off). Needs the package installed (``pip install -e .``). CI does not run it: it
+is four times Table 1's runs.
 """
 
 from __future__ import annotations
@@ -20,11 +21,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from aafo_bench.outputs.doc_regions import Num, body, compare, find, render, rewrite
+from aafo_bench.outputs.doc_tables import cell_text
 
-from aafo_bench.outputs.doc_regions import Num, body, compare, find, render, rewrite  # noqa: E402
-from aafo_bench.outputs.doc_tables import cell_text  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 REGION = "eso variants"
 VARIANTS = (  # column, --set overrides

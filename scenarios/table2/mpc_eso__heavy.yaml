@@ -24,8 +24,8 @@ eso:
   rate_hz: 200.0             # the device's rate; Han's fal is unstable there (docs/decisions.md D2)
   alphas: [1.0, 1.0, 1.0]
   omega0_rad_s: 100.0
-replicates:                  # the paper's solver is chaotic: the mean of 64 runs (D20)
-  count: 64
+replicates:                  # the paper's solver is chaotic: the mean of 288 runs (D20)
+  count: 288                 # n keeps 3 sqrt(2) sd / sqrt(n) under 1 % (docs/table2.md)
 metrics:
   settle_s: 3.3              # RMSE and currents over the second stride
   sample_hz: 500.0           # the device logs at 100 Hz; 500 Hz resolves the 3.3 s stride
