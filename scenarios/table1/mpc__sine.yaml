@@ -30,5 +30,5 @@ replicates:                  # the paper's solver is chaotic: the mean of 8 runs
   count: 8
 metrics:
   settle_s: 1.1              # RMSE over the last three strides (the paper's 3-step snapshot)
-expect:                      # `aafo-bench check` gate: 1.25 x ours (docs/table1.md), 2 s.f. up
+expect:                      # `check` gate: 1.25 x ours, 2 s.f. up (tools/expect_bounds.py)
   rmse_rad: {max: 0.35}

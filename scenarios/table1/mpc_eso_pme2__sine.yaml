@@ -33,5 +33,5 @@ replicates:                  # the paper's solver is chaotic: the mean of 24 run
   count: 24                  # a wide cell: n keeps 3 sqrt(2) sd / sqrt(n) under 1 % (docs/table1.md)
 metrics:
   settle_s: 1.1              # RMSE over the last three strides (the paper's 3-step snapshot)
-expect:                      # `aafo-bench check` gate: 1.25 x ours (docs/table1.md), 2 s.f. up
+expect:                      # `check` gate: 1.25 x ours, 2 s.f. up (tools/expect_bounds.py)
   rmse_rad: {max: 0.0074}

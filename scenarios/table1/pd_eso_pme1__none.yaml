@@ -26,5 +26,5 @@ eso:
   preset: table1_sim
 metrics:
   settle_s: 1.1              # RMSE over the last three strides (the paper's 3-step snapshot)
-expect:                      # `aafo-bench check` gate: 1.25 x ours (docs/table1.md), 2 s.f. up
+expect:                      # `check` gate: 1.25 x ours, 2 s.f. up (tools/expect_bounds.py)
   rmse_rad: {max: 0.0062}

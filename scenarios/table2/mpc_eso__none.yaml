@@ -29,9 +29,9 @@ replicates:                  # the paper's solver is chaotic: the mean of 288 ru
 metrics:
   settle_s: 3.3              # RMSE and currents over the second stride
   sample_hz: 500.0           # the device logs at 100 Hz; 500 Hz resolves the 3.3 s stride
-# CI gates at 1.25x our value, generated from a fresh `aafo-bench reproduce table2 --out
-# DIR` run (not tuned by hand); the values and the paper's are in docs/table2.md.
+# CI gates at 1.25x our value, 2 s.f. up, written by tools/expect_bounds.py from a fresh
+# run (not tuned by hand); the values and the paper's are in docs/table2.md.
 expect:
   rmse_rad: {max: 0.091}
-  mean_abs_current_a: {max: 0.57}
+  mean_abs_current_a: {max: 0.55}
   max_closure_error_m: {max: 1.0e-4}   # the four-bar stays closed
