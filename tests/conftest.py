@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import pytest
@@ -9,6 +10,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 MODELS = ROOT / "models"
+
+# A shell without job control starts a background command with SIGINT ignored (POSIX), and
+# the commands the tests start would inherit that: Ctrl-C would then do nothing to them.
+# The signal tests are about the commands' handling of a Ctrl-C that reaches them, so the
+# test process restores Python's handler, which exec resets to the default in a child.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # MJCF elements that define something and so must carry a name.
 NAMED_TAGS = {
